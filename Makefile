@@ -21,11 +21,12 @@ test: setup
 	MPLBACKEND=Agg $(BIN)/python -m pytest -q
 
 demo: setup
-	MPLBACKEND=Agg $(BIN)/smgym run paper-6r --json benchmarks/results/paper-6r.json --plot benchmarks/results/paper-6r.png
-	MPLBACKEND=Agg $(BIN)/smgym run paper-puma560 --json benchmarks/results/paper-puma560.json --plot benchmarks/results/paper-puma560.png
+	MPLBACKEND=Agg $(BIN)/smgym run paper-6r --json benchmarks/results/paper-6r.json --plot benchmarks/results/paper-6r.png --gif benchmarks/results/paper-6r.gif
+	MPLBACKEND=Agg $(BIN)/smgym run paper-puma560 --json benchmarks/results/paper-puma560.json --plot benchmarks/results/paper-puma560.png --gif benchmarks/results/paper-puma560.gif
 
 bench: setup
 	$(BIN)/python benchmarks/supervisor_speed.py
+	$(BIN)/python benchmarks/env_speed.py
 
 lint: setup
 	$(BIN)/ruff check smgym tests benchmarks

@@ -24,7 +24,13 @@ def _parser() -> argparse.ArgumentParser:
                      help="override a scenario value, e.g. --set supervisor.u_plus=2 or --set u_plus=2")
     run.add_argument("--json", metavar="FILE", type=Path, help="write the summary as JSON")
     run.add_argument("--plot", metavar="FILE.png", type=Path, help="draw the paper's figures for this run")
-    sub.add_parser("list", help="list the scenarios that can be run by name")
+    run.add_argument("--gif", metavar="FILE.gif", type=Path,
+                     help="write an animation of the run (PyBullet TinyRenderer, real time)")
+    run.add_argument("--fps", type=float, default=20.0, help="frames per simulated second of the --gif (20)")
+    sub.add_parser("list", help="list the scenarios that can be run by name, and the Gymnasium ids")
+    urdf = sub.add_parser("urdf", help="write the URDF of a scenario's robot (generated for planar / puma560)")
+    urdf.add_argument("scenario", help="a scenario name or path")
+    urdf.add_argument("output", type=Path, help="the .urdf file to write")
     return ap
 
 
@@ -50,8 +56,22 @@ def _print_summary(s: dict) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     if args.command == "list":
+        from .envs import ENV_IDS
+
         for name in scenario.available():
             print(name)
+        for env_id, name in ENV_IDS.items():
+            print(f"{env_id}  (scenario {name})")
+        return 0
+    if args.command == "urdf":
+        try:
+            sc = scenario.load(args.scenario)
+        except ValueError as e:
+            print(f"smgym: error: {e}", file=sys.stderr)
+            return 2
+        args.output.parent.mkdir(parents=True, exist_ok=True)
+        args.output.write_text(sc.urdf_path().read_text())
+        print(f"wrote {args.output}")
         return 0
     try:
         sc = scenario.load(args.scenario, args.set)
@@ -71,6 +91,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.plot.parent.mkdir(parents=True, exist_ok=True)
         plot_trace(trace, args.plot)
         print(f"  wrote {args.plot}")
+    if args.gif:
+        from .envs.animation import write_gif
+
+        write_gif(trace, args.gif, fps=args.fps)
+        print(f"  wrote {args.gif}")
     return 0
 
 

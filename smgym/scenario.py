@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ast
 import copy
+import hashlib
 import math
 import operator
 import os
@@ -23,7 +24,7 @@ from .constraints import ConstraintSet, HalfSpace, JointRange, Motion, Sphere
 from .control import PATHS, KinematicController
 from .control.paths import Path as RefPath
 from .resolution import Resolver
-from .robots import Point, SerialChain, Task, from_urdf, planar, puma560
+from .robots import JointLimits, Point, SerialChain, Task, from_urdf, planar, puma560
 from .supervisor import NoFilter, SlidingModeSupervisor, SupervisorParams
 
 if sys.version_info >= (3, 11):
@@ -165,6 +166,39 @@ class _Reader:
 
 
 # ---------------------------------------------------------------------------------------------- scenario
+@dataclass(frozen=True)
+class EnvSpec:
+    """The ``[env]`` table: how a Gymnasium environment runs the scenario.
+
+    frame_skip: control steps (of Ts) per agent step. q0_noise: half-width (rad) of a uniform perturbation
+    of q0 at reset (0: start at q0). success_tolerance: goal distance (m) that counts as reached.
+    """
+
+    frame_skip: int = 1
+    q0_noise: float = 0.0
+    success_tolerance: float = 0.02
+
+
+@dataclass(frozen=True)
+class GoalSpec:
+    """The ``[goal]`` table of a reach scenario: goals are the task point at random joint configurations.
+
+    A configuration is drawn uniformly within ``lower``..``upper`` (rad, default the robot's limits or
+    [-pi, pi]) and kept when every constraint has sigma <= -margin, so each goal is reachable inside the
+    constraints. ``max_tries`` draws at most per goal.
+    """
+
+    margin: float = 0.05
+    lower: np.ndarray | None = None
+    upper: np.ndarray | None = None
+    max_tries: int = 10000
+
+
+def _cache_dir() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "smgym" / "urdf"
+
+
 @dataclass
 class Scenario:
     """A loaded scenario: every room's object, built from the file."""
@@ -184,6 +218,27 @@ class Scenario:
     ep0: np.ndarray | None
     t_max: float
     plot: dict = field(default_factory=dict)
+    env: EnvSpec = field(default_factory=lambda: EnvSpec())
+    goal: GoalSpec | None = None
+    render: dict = field(default_factory=dict)
+    urdf: Path | None = None
+    fixed_joints: dict = field(default_factory=dict)
+
+    def urdf_path(self) -> Path:
+        """The robot's URDF: the scenario's file, or one generated from the model's parameters (cached)."""
+        if self.urdf is not None:
+            return self.urdf
+        from .robots.urdf_export import to_urdf
+
+        text = to_urdf(self.robot)
+        digest = hashlib.sha1(text.encode()).hexdigest()[:12]
+        out = _cache_dir() / f"{self.robot.name}-{digest}.urdf"
+        if not out.is_file():
+            out.parent.mkdir(parents=True, exist_ok=True)
+            tmp = out.with_suffix(f".{os.getpid()}.tmp")
+            tmp.write_text(text)
+            tmp.replace(out)  # atomic: parallel workers never see half a file
+        return out
 
     @property
     def Ts(self) -> float:
@@ -207,7 +262,7 @@ class Scenario:
 
 
 SECTIONS = ("name", "title", "description", "robot", "task", "reference", "controller", "supervisor",
-            "resolution", "simulation", "constraints", "plot")
+            "resolution", "simulation", "constraints", "plot", "env", "goal", "render")
 
 
 def load(name_or_path: str | os.PathLike, overrides: Mapping[str, object] | Iterable[str] | None = None) -> Scenario:
@@ -230,7 +285,7 @@ def build(raw: dict, file: Path) -> Scenario:
     name = top.text("name", file.stem)
     title = top.text("title", name)
     top.text("description", "")
-    robot = _robot(_Reader(top.raw("robot"), "robot", fname), file)
+    robot, urdf, fixed = _robot(_Reader(top.raw("robot"), "robot", fname), file)
     task_r = _Reader(top.raw("task"), "task", fname)
     try:
         task = Task.of(robot, task_r.raw("point"), task_r.texts("axes"))
@@ -268,16 +323,23 @@ def build(raw: dict, file: Path) -> Scenario:
     except ValueError as e:
         raise ScenarioError(f"{fname}: constraints: {e}") from None
 
-    ref_r = _Reader(top.raw("reference"), "reference", fname)
-    reference = _reference(ref_r)
-    if reference.m != task.m:
-        raise ref_r.err("path", f"the path has {reference.m} coordinates but the task has {task.m}")
-    ctl = _Reader(top.raw("controller"), "controller", fname)
-    try:
-        controller = KinematicController(ctl.num("Kp_max"), ctl.num("lambda_dot_max"))
-    except ValueError as e:
-        raise ScenarioError(f"{fname}: [controller]: {e}") from None
-    ctl.done()
+    goal = _goal(_Reader(top.raw("goal"), "goal", fname), robot.n) if top.has("goal") else None
+    reference = controller = None
+    if goal is None or top.has("reference"):  # a tracking scenario (a reach scenario may have neither)
+        ref_r = _Reader(top.raw("reference"), "reference", fname)
+        reference = _reference(ref_r)
+        if reference.m != task.m:
+            raise ref_r.err("path", f"the path has {reference.m} coordinates but the task has {task.m}")
+        ctl = _Reader(top.raw("controller"), "controller", fname)
+        try:
+            controller = KinematicController(ctl.num("Kp_max"), ctl.num("lambda_dot_max"))
+        except ValueError as e:
+            raise ScenarioError(f"{fname}: [controller]: {e}") from None
+        ctl.done()
+    env = _env(_Reader(top.raw("env", {}), "env", fname))
+    render = top.raw("render", {})
+    if not isinstance(render, Mapping):
+        raise ScenarioError(f"{fname}: [render] must be a table, got {render!r}")
     res = _Reader(top.raw("resolution", {}), "resolution", fname)
     try:
         resolver = Resolver(robot.n, rcond=res.num("rcond", 1e-6), damping=res.num("damping", 0.0))
@@ -288,7 +350,7 @@ def build(raw: dict, file: Path) -> Scenario:
     top.done()
 
     sc = Scenario(name, title, file, raw, robot, task, cset, reference, controller, resolver, params, q0, ep0,
-                  t_max, plot)
+                  t_max, plot, env, goal, dict(render), urdf, fixed)
     if ep0 is not None:
         implied = sc.initial_error()
         if np.max(np.abs(implied - ep0)) > ep0_tol:
@@ -299,23 +361,43 @@ def build(raw: dict, file: Path) -> Scenario:
     return sc
 
 
-def _robot(r: _Reader, file: Path) -> SerialChain:
+def _urdf_file(r: _Reader, file: Path) -> Path:
+    """[robot] file: relative to the scenario file, or ``pybullet_data:PATH`` inside PyBullet's data."""
+    text = r.text("file")
+    if text.startswith("pybullet_data:"):
+        import pybullet_data
+
+        path = Path(pybullet_data.getDataPath()) / text.split(":", 1)[1]
+    else:
+        path = (file.parent / text).resolve()
+    if not path.is_file():
+        raise r.err("file", f"no URDF at {path}")
+    return path
+
+
+def _robot(r: _Reader, file: Path) -> tuple[SerialChain, Path | None, dict]:
     model = r.text("model", choices=("planar", "puma560", "urdf"))
+    urdf = None
     try:
         if model == "planar":
             n = r.num("n")
-            if n != int(n):
-                raise r.err("n", f"must be an integer, got {n}")
+            if n != int(n) or n < 1:
+                raise r.err("n", f"must be a positive integer, got {n}")
             robot = planar(int(n), r.num("L"))
         elif model == "puma560":
             robot = puma560(wrist_to_flange=r.num("wrist_to_flange", 0.0), tool_length=r.num("tool_length", 0.0))
         else:
-            urdf = (file.parent / r.text("file")).resolve()
+            urdf = _urdf_file(r, file)
             robot = from_urdf(urdf, base_link=r.raw("base_link", None), tip_link=r.raw("tip_link", None))
     except ScenarioError:
         raise
     except ValueError as e:
         raise ScenarioError(f"{r.file}: [robot]: {e}") from None
+    robot = _limits(r, robot)
+    fixed = r.raw("fixed_joints", {})
+    if not isinstance(fixed, Mapping):
+        raise r.err("fixed_joints", f"expected a table of joint name = position, got {fixed!r}")
+    fixed = {str(k): r.to_num(f"fixed_joints.{k}", v) for k, v in fixed.items()}
     extra = r.raw("points", [])
     if extra:
         pts = list(robot.points)
@@ -332,7 +414,49 @@ def _robot(r: _Reader, file: Path) -> SerialChain:
             pr.done()
         robot = robot.with_points(pts)
     r.done()
-    return robot
+    return robot, urdf, fixed
+
+
+def _limits(r: _Reader, robot: SerialChain) -> SerialChain:
+    """[robot] velocity (rad/s) and effort (N m), one number or one per joint, override the model's limits."""
+    lim = robot.limits
+    new = {}
+    for key in ("velocity", "effort"):
+        v = r.vec(key, default=None)
+        if v is None:
+            continue
+        if v.size == 1:
+            v = np.full(robot.n, v[0])
+        if v.shape != (robot.n,) or np.any(v <= 0):
+            raise r.err(key, f"expected one positive number or {robot.n}, got {v.tolist()}")
+        new[key] = v
+    if not new:
+        return robot
+    limits = JointLimits(lim.lower, lim.upper, new.get("velocity", lim.velocity), new.get("effort", lim.effort))
+    return SerialChain(robot.fixed, robot.axes, robot.points, base=robot.base, tool=robot.tool,
+                       joint_names=robot.joint_names, limits=limits, name=robot.name)
+
+
+def _env(r: _Reader) -> EnvSpec:
+    fs = r.num("frame_skip", 1)
+    if fs != int(fs) or fs < 1:
+        raise r.err("frame_skip", f"must be a positive integer, got {fs}")
+    noise = r.num("q0_noise", 0.0)
+    tol = r.num("success_tolerance", 0.02)
+    if noise < 0 or tol <= 0:
+        raise r.err("q0_noise" if noise < 0 else "success_tolerance", f"bad value {noise if noise < 0 else tol}")
+    r.done()
+    return EnvSpec(int(fs), noise, tol)
+
+
+def _goal(r: _Reader, n: int) -> GoalSpec:
+    margin = r.num("margin", 0.05)
+    tries = r.num("max_tries", 10000)
+    if margin < 0 or tries < 1:
+        raise r.err("margin" if margin < 0 else "max_tries", "must be >= 0 (margin) and >= 1 (max_tries)")
+    g = GoalSpec(margin, r.vec("lower", n, default=None), r.vec("upper", n, default=None), int(tries))
+    r.done()
+    return g
 
 
 def _motion(r: _Reader, count: int) -> Motion | None:
@@ -387,12 +511,10 @@ def _constraint(r: _Reader):
 
 def _reference(r: _Reader) -> RefPath:
     kind = r.text("path", choices=tuple(PATHS))
-    lam_end = r.num("lambda_end")
+    cls = PATHS[kind]
+    args = {key: (r.vec(key, size) if size else r.num(key)) for key, size in cls.params.items()}
     try:
-        if kind == "figure_eight":
-            ref = PATHS[kind](r.vec("center", 2), r.num("radius"), lam_end)
-        else:
-            ref = PATHS[kind](r.vec("origin", 3), r.num("radius"), r.num("descent"), lam_end)
+        ref = cls(**args)
     except ValueError as e:
         raise ScenarioError(f"{r.file}: [reference]: {e}") from None
     r.done()
@@ -404,7 +526,8 @@ _ALIASES = {
     "K": "supervisor.K", "alpha": "supervisor.alpha", "u_plus": "supervisor.u_plus",
     "alpha_ar": "supervisor.alpha_ar", "law": "supervisor.law", "block_time": "supervisor.block_time",
     "Kp_max": "controller.Kp_max", "lambda_dot_max": "controller.lambda_dot_max", "Ts": "simulation.Ts",
-    "t_max": "simulation.t_max", "q0": "simulation.q0",
+    "t_max": "simulation.t_max", "q0": "simulation.q0", "control_dt": "simulation.Ts",
+    "frame_skip": "env.frame_skip", "q0_noise": "env.q0_noise", "success_tolerance": "env.success_tolerance",
 }
 
 
@@ -438,6 +561,8 @@ def apply_overrides(raw: dict, overrides: Mapping[str, object] | Iterable[str], 
                     continue
                 except (ValueError, IndexError):
                     raise ScenarioError(f"{file}: --set {key}: no entry {part!r} in {'.'.join(parts[:i])}") from None
+            if part not in node and dotted in _ALIASES.values():
+                node[part] = {}  # a known setting in a table the file leaves out
             if part not in node or not isinstance(node[part], (dict, list)):
                 raise ScenarioError(f"{file}: --set {key}: unknown section {'.'.join(parts[:i + 1])!r}; "
                                     f"valid keys are {_valid_keys(raw)}")
@@ -449,6 +574,12 @@ def apply_overrides(raw: dict, overrides: Mapping[str, object] | Iterable[str], 
             raise ScenarioError(f"{file}: --set {key}: unknown key; valid keys are {_valid_keys(raw)}")
         node[leaf] = value
     return out
+
+
+def settings(name_or_path: str | os.PathLike) -> list[str]:
+    """The keys a scenario accepts as overrides: its dotted keys and the aliases."""
+    with open(locate(name_or_path), "rb") as fh:
+        return _valid_keys(tomllib.load(fh))
 
 
 def _valid_keys(raw: dict) -> list[str]:

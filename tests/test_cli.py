@@ -47,7 +47,14 @@ def test_errors_exit_2_with_a_message(capsys):
 
 def test_list_and_console_script(capsys):
     assert main(["list"]) == 0
-    assert capsys.readouterr().out.split() == ["paper-6r", "paper-puma560"]
+    lines = capsys.readouterr().out.splitlines()
+    from smgym import scenario
+    from smgym.envs import ENV_IDS
+
+    names = scenario.available()
+    assert {"paper-6r", "paper-puma560", "iiwa-track"} <= set(names)
+    assert lines[: len(names)] == names
+    assert [line.split()[0] for line in lines[len(names):]] == list(ENV_IDS)
     proc = subprocess.run([sys.executable, "-m", "smgym.cli", "run", "paper-6r", "--filter", "none"],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0 and "filter=none" in proc.stdout

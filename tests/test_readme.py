@@ -15,3 +15,12 @@ def test_readme_python_example_runs():
     exec(compile(blocks[0], "README.md", "exec"), scope)  # noqa: S102
     assert scope["qdot"].shape == (6,)
     assert scope["sup"].info is not None
+
+
+def test_readme_gymnasium_example_runs():
+    blocks = [b for b in re.findall(r"```python\n(.*?)```", README.read_text(), re.S) if "gym.make" in b]
+    assert blocks, "the README has no Gymnasium example"
+    scope: dict = {}
+    exec(compile(blocks[0], "README.md", "exec"), scope)  # noqa: S102
+    assert scope["info"]["cost"] >= 0.0
+    assert scope["env"].observation_space.contains(scope["obs"])

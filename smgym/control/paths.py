@@ -10,10 +10,15 @@ from .._checks import finite_array, positive
 
 
 class Path:
-    """A path v(lambda) for lambda in [0, lambda_end]."""
+    """A path v(lambda) for lambda in [0, lambda_end].
+
+    ``params`` names the constructor's arguments as a scenario file gives them: name -> vector length, or 0
+    for a number. The scenario loader reads exactly these keys, so a new path kind needs no loader change.
+    """
 
     m: int
     lambda_end: float
+    params: dict[str, int] = {}
 
     def __call__(self, lam: float) -> tuple[np.ndarray, np.ndarray]:
         """p_ref (m,) and dv/dlambda (m,) at ``lam``."""
@@ -27,6 +32,7 @@ class FigureEight(Path):
     """
 
     m = 2
+    params = {"center": 2, "radius": 0, "lambda_end": 0}
 
     def __init__(self, center, radius: float, lambda_end: float = 2 * math.pi):
         self.center = finite_array("figure-eight center", center, (2,))
@@ -49,6 +55,7 @@ class ModifiedHelix(Path):
     """
 
     m = 3
+    params = {"origin": 3, "radius": 0, "descent": 0, "lambda_end": 0}
 
     def __init__(self, origin, radius: float, descent: float, lambda_end: float = 4 * math.pi):
         self.origin = finite_array("helix origin", origin, (3,))
@@ -65,4 +72,36 @@ class ModifiedHelix(Path):
         return p, dp
 
 
-PATHS = {"figure_eight": FigureEight, "modified_helix": ModifiedHelix}
+class TiltedFigureEight(Path):
+    """eq. (59) in 3-D, in any plane: p = c + sin(lambda) a + (1/2) sin(2 lambda) b, lambda in [0, 2 pi].
+
+    ``center`` c (m) is the crossing point, ``axis1`` a (m) the semi-axis vector of the long stroke (the
+    lobes reach c +/- a) and ``axis2`` b (m) the vector whose half spans the lobes' width (c +/- b/2, at
+    lambda = pi/4, 3 pi/4, ...). a and b span the path's plane, so a tilt is just a choice of a and b:
+    a = R e1, b = R e2 with orthonormal e1, e2 is the paper's figure eight (59) in the plane (e1, e2).
+    dv/dlambda = cos(lambda) a + cos(2 lambda) b (m/rad). Closed and smooth (p and dv/dlambda are 2 pi
+    periodic): with ``lambda_end`` = 2 pi (rad) the path ends where it starts, at c.
+    """
+
+    m = 3
+    params = {"center": 3, "axis1": 3, "axis2": 3, "lambda_end": 0}
+
+    def __init__(self, center, axis1, axis2, lambda_end: float = 2 * math.pi):
+        self.center = finite_array("figure-eight center", center, (3,))
+        self.axis1 = finite_array("figure-eight axis1", axis1, (3,))
+        self.axis2 = finite_array("figure-eight axis2", axis2, (3,))
+        n1, n2 = np.linalg.norm(self.axis1), np.linalg.norm(self.axis2)
+        if n1 == 0.0 or n2 == 0.0 or np.linalg.norm(np.cross(self.axis1, self.axis2)) <= 1e-9 * n1 * n2:
+            raise ValueError(f"figure-eight axis1 {self.axis1.tolist()} and axis2 {self.axis2.tolist()} must be "
+                             "non-zero and not parallel (they span the path's plane)")
+        self.lambda_end = positive("lambda_end", lambda_end)
+
+    def __call__(self, lam: float) -> tuple[np.ndarray, np.ndarray]:
+        s, c = math.sin(lam), math.cos(lam)
+        s2, c2 = math.sin(2 * lam), math.cos(2 * lam)
+        p = self.center + s * self.axis1 + (0.5 * s2) * self.axis2
+        dp = c * self.axis1 + c2 * self.axis2
+        return p, dp
+
+
+PATHS = {"figure_eight": FigureEight, "modified_helix": ModifiedHelix, "tilted_figure_eight": TiltedFigureEight}

@@ -28,11 +28,20 @@ class LowPass:
 
     def reset(self) -> None:
         self.x = np.full(self.size, self.initial) if self.size else self.initial
+        self.peak = abs(self.initial)  # an upper bound on max |x|
 
     def update(self, u) -> None:
         """One sample with input ``u`` (in place for vectors)."""
         self.x += self.gain * (u - self.x)
+        self.peak = np.inf
 
-    def decay(self) -> None:
-        """One sample with input 0."""
+    def decay(self, floor: float = 0.0) -> None:
+        """One sample with input 0. Once max |x| is surely below ``floor``, x is set to exactly 0."""
         self.x *= 1.0 - self.gain
+        if self.peak == np.inf:
+            self.peak = float(np.abs(self.x).max()) if self.size else abs(self.x)
+        else:
+            self.peak *= 1.0 - self.gain
+        if 0.0 < self.peak < floor:
+            self.x *= 0.0
+            self.peak = 0.0

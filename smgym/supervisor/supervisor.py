@@ -105,6 +105,7 @@ class SlidingModeSupervisor:
         self._equal_K = bool(np.all(self.K == self.K[0])) if self.N else True
         self._tol2 = params.transversality_tol**2
         self._b = LowPass(params.alpha, params.Ts, size=self.n)
+        self._b_floor = 1e-12 * params.u_plus  # rad/s: a b_SM this small is set to 0 (B is then not needed)
         self._ar = AutoRegulation(params.alpha_ar, params.Ts, self.N)
         bound = params.chattering_bound(self.K)  # eq. (51)
         self.chattering_bound = bound
@@ -142,18 +143,25 @@ class SlidingModeSupervisor:
             sigma: constraint values (N,).
             grad: constraint gradients (N, n).
             dsdt: explicit time derivatives of the constraints (N,) 1/s.
-            B: null-space map (n, n) of the task (the identity for joint-space supervision).
+            B: null-space map (n, n) of the task (the identity for joint-space supervision), or a function
+                returning it: it is then called only in samples that need B (b_SM != 0 or a constraint active).
             qdot_cmd: commanded joint velocity J^+ p_dot_d + B b_c at full task rate (n,) rad/s.
         """
         N, n = self.N, self.n
-        if sigma.shape != (N,) or grad.shape != (N, n) or dsdt.shape != (N,) or B.shape != (n, n) \
-                or qdot_cmd.shape != (n,):
+        lazy = callable(B)
+        if sigma.shape != (N,) or grad.shape != (N, n) or dsdt.shape != (N,) or qdot_cmd.shape != (n,) \
+                or (not lazy and B.shape != (n, n)):
             self._shape_error(sigma, grad, dsdt, B, qdot_cmd)
         f = self._ar.f
         b = self._b.x
-        Bb = B @ b
         qdot = f * qdot_cmd
-        qdot += Bb  # eq. (6) with b = b_c + b_SM (38), task scaled by f_AR (Sec. 4.3)
+        if self._b.peak == 0.0:  # b_SM is exactly 0: B b_SM = 0 without B
+            Bb = None
+        else:
+            if lazy:
+                B = self._resolve(B)
+            Bb = B @ b
+            qdot += Bb  # eq. (6) with b = b_c + b_SM (38), task scaled by f_AR (Sec. 4.3)
         sdot = grad @ qdot
         sdot += dsdt
         phi = self.K * sdot
@@ -170,6 +178,8 @@ class SlidingModeSupervisor:
         sv_min, u_lower = math.inf, 0.0
         stop = None
         if phi_max > 0.0:
+            if callable(B):
+                B = self._resolve(B)
             idx = (phi > 0.0).nonzero()[0]
             GB = grad[idx] @ B  # nabla sigma^T B of the candidates
             G = GB @ GB.T
@@ -209,10 +219,10 @@ class SlidingModeSupervisor:
             qdot = np.zeros(n)
             u = None
         elif stop == "repeated":  # Sec. 4.4: stop the task, keep the correction (q_dot_d's task part = 0)
-            qdot = Bb
+            qdot = np.zeros(n) if Bb is None else Bb
         if u is None:
             u = np.zeros(n)
-            self._b.decay()  # eq. (40) with u = 0
+            self._b.decay(self._b_floor)  # eq. (40) with u = 0; below the floor b_SM becomes exactly 0
         else:
             self._b.update(u)  # eq. (40)
         if self._report:  # kept for the backward differences of the bound
@@ -225,6 +235,12 @@ class SlidingModeSupervisor:
         return qdot
 
     # ------------------------------------------------------------------ pieces
+    def _resolve(self, make_B) -> np.ndarray:
+        B = make_B()
+        if B.shape != (self.n, self.n):
+            raise ValueError(f"B must have shape {(self.n, self.n)}, got {B.shape}")
+        return B
+
     def _lower_bound(self, idx, aK, G, sv2, grad, qdot, Bb, sdot, norm) -> float:
         """u^phi of (37) / (34) for the normalised amplitude ||u_SM|| = u_plus.
 
@@ -234,7 +250,7 @@ class SlidingModeSupervisor:
         + d^2 sigma/dt^2), which is taken from backward differences of nabla sigma and d sigma/dt over one
         sample (no Hessian is formed). Computed on all rows (cheaper than gathering), summed over ``idx``.
         """
-        lf = sdot - self._alpha_K * (grad @ Bb)
+        lf = sdot.copy() if Bb is None else sdot - self._alpha_K * (grad @ Bb)
         if not self._first:
             lf += self._K_Ts * (sdot - self._grad_prev @ qdot - self._dsdt_prev)
         excess = float(np.maximum(lf[idx], 0.0).sum())
@@ -276,6 +292,8 @@ class SlidingModeSupervisor:
         want = {"sigma": (N,), "grad": (N, n), "dsdt": (N,), "B": (n, n), "qdot_cmd": (n,)}
         got = {"sigma": sigma, "grad": grad, "dsdt": dsdt, "B": B, "qdot_cmd": qdot_cmd}
         for name, shape in want.items():
+            if callable(got[name]):
+                continue
             s = np.shape(got[name])
             if s != shape:
                 raise ValueError(f"{name} must have shape {shape}, got {s}")

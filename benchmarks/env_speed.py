@@ -1,0 +1,81 @@
+"""Control steps per second of every environment id, on each backend, with and without the sliding-mode filter.
+
+The agent draws uniform random actions in [-1, 1] (seeded) every frame_skip control steps (the scenario's
+default), so the arm moves and constraints become active; episodes are reset when they end. A control step is
+one period of the loop: constraints, filter, backend. Results go to the terminal and to
+benchmarks/results/env_speed.md.
+
+    python benchmarks/env_speed.py [--seconds 3] [--ids smgym/Iiwa-Track-v0 ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+from smgym.envs import ENV_IDS
+
+OUT = Path(__file__).resolve().parent / "results" / "env_speed.md"
+TARGETS = {("smgym/Iiwa-Track-v0", "pybullet", "sliding-mode"): 8000,
+           ("smgym/Iiwa-Track-v0", "kinematic", "sliding-mode"): 20000}
+
+
+def measure(env_id: str, backend: str, filt: str, seconds: float) -> dict:
+    env = gym.make(env_id, backend=backend, filter=filt, report_timing=True).unwrapped
+    rng = np.random.default_rng(0)
+    env.reset(seed=0)
+    env.step(rng.uniform(-1, 1, env.n))  # warm-up
+    steps = agent_steps = 0
+    filter_us = []
+    start = time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        before = env._step
+        _, _, terminated, truncated, info = env.step(rng.uniform(-1, 1, env.n))
+        steps += env._step - before
+        agent_steps += 1
+        filter_us.append(info["filter"]["us_per_step"])
+        if terminated or truncated:
+            env.reset()
+    wall = time.perf_counter() - start
+    env.close()
+    return {"steps_per_s": steps / wall, "us_per_step": 1e6 * wall / steps, "agent_steps": agent_steps,
+            "filter_us": float(np.median(filter_us))}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seconds", type=float, default=3.0, help="wall time per configuration")
+    ap.add_argument("--ids", nargs="*", default=list(ENV_IDS))
+    ap.add_argument("--no-write", action="store_true", help="do not rewrite the results file")
+    args = ap.parse_args()
+    rows = []
+    header = f"| id | backend | filter | control steps/s | µs/step | filter µs/step (median) | target |"
+    print(header)
+    print("|---|---|---|---|---|---|---|")
+    for env_id in args.ids:
+        for backend in ("pybullet", "kinematic"):
+            for filt in ("none", "sliding-mode"):
+                r = measure(env_id, backend, filt, args.seconds)
+                target = TARGETS.get((env_id, backend, filt))
+                verdict = "" if target is None else f"≥ {target:,}: {'met' if r['steps_per_s'] >= target else 'NOT met'}"
+                row = (f"| {env_id} | {backend} | {filt} | {r['steps_per_s']:,.0f} | {r['us_per_step']:.1f} | "
+                       f"{r['filter_us']:.1f} | {verdict} |")
+                print(row, flush=True)
+                rows.append(row)
+    if not args.no_write:
+        OUT.parent.mkdir(parents=True, exist_ok=True)
+        OUT.write_text(
+            "# Environment speed (`python benchmarks/env_speed.py`)\n\n"
+            f"Machine: {platform.processor() or platform.machine()}, Python {platform.python_version()}; "
+            f"{args.seconds:.0f} s of random actions per row, the scenario's frame_skip.\n\n"
+            + header + "\n|---|---|---|---|---|---|---|\n" + "\n".join(rows) + "\n")
+        print(f"wrote {OUT}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,40 @@
+"""Gymnasium environments: the scenarios of ``envs/`` registered as ``smgym/...`` ids.
+
+``import smgym`` registers them, so ``gym.make("smgym/Iiwa-Track-v0")`` works after it, and
+``gym.make("smgym:smgym/Iiwa-Track-v0")`` works without it. Every id takes ``backend=`` and scenario
+overrides as keyword arguments (see ``ArmEnv``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+
+#: id -> scenario name (a file in envs/scenarios/)
+ENV_IDS = {
+    "smgym/Planar6R-Track-v0": "paper-6r",
+    "smgym/Puma560-Track-v0": "paper-puma560",
+    "smgym/Iiwa-Track-v0": "iiwa-track",
+    "smgym/Planar6R-Reach-v0": "planar6r-reach",
+    "smgym/Panda-Reach-v0": "panda-reach",
+}
+
+
+def register() -> None:
+    """Register every id with Gymnasium (idempotent)."""
+    for env_id, scenario in ENV_IDS.items():
+        if env_id not in gym.registry:
+            gym.register(env_id, entry_point="smgym.envs.arm_env:ArmEnv", kwargs={"scenario": scenario})
+
+
+def make(env_id: str, **kwargs: Any) -> gym.Env:
+    """``gym.make`` for smgym ids, with an error that lists the valid ids."""
+    if env_id not in ENV_IDS:
+        raise gym.error.NameNotFound(f"unknown smgym environment {env_id!r}; valid ids are {list(ENV_IDS)}")
+    return gym.make(env_id, **kwargs)
+
+
+register()
+
+__all__ = ["ENV_IDS", "make", "register"]

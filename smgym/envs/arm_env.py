@@ -1,0 +1,321 @@
+"""``ArmEnv``: a redundant arm with workspace constraints, one Gymnasium environment for every scenario.
+
+Two rates. Every control period ``dt`` (the scenario's Ts, at most 1 ms in the shipped scenarios) the loop
+evaluates the constraints, passes the commanded joint velocity through the installed filter and steps the
+backend; the agent acts every ``frame_skip`` control periods.
+
+Action: Box [-1, 1]^n, float32, a joint velocity command: q_dot_cmd = a * v_max (the joints' speed limits).
+Components outside [-1, 1] are clipped and counted in ``info["action_clipped"]``; a wrong shape, NaN or inf
+is a ValueError. The filter's output is limited to v_max as well (counted in ``info["speed_clipped"]``).
+
+Observation: Box float32, the concatenation (``observation_layout`` gives each part's slice)
+    q (n)           joint positions, rad; joints without limits wrapped to [-pi, pi], bounds limits +- 0.5
+    qdot (n)        joint velocities, rad/s, bounds +- 2 v_max
+    position (m)    task point position, m, bounds base +- (reach + 0.1)
+    target (m)      reference position (track) or goal (reach), m, same bounds
+    target_vel (m)  reference velocity dv/dlambda * lambda_dot, m/s (zeros for reach), bounds its path maximum
+    sigma (N)       constraint values (<= 0 fulfilled), bounds +- 10
+Every part is clipped into its bounds; ``info`` carries the raw values.
+
+Reward: -||target - position|| (m) at the end of the agent step; no other shaping.
+Cost (Safety-Gymnasium convention): the mean over the agent step's control periods of sum_i max(sigma_i, 0),
+taken after each period. It is >= 0, and 0 exactly when no constraint was violated at any of them. Units are
+those of the sigmas (m for planes, relative distance for spheres and circles, normalised for joint ranges).
+Termination: track, the path is finished (lambda = lambda_end); reach, the goal is within success_tolerance.
+Truncation: the scenario's time limit t_max (s).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from .. import scenario as scenario_mod
+from ..filters import ArmState, Filter, make_filter
+from .backends import BACKENDS, KinematicBackend, PyBulletBackend
+from .tasks import make_task
+
+SIGMA_BOUND = 10.0
+_ENV_KWARGS = ("scenario", "backend", "render_mode", "filter", "frame_skip", "control_dt", "width", "height",
+               "report_timing")
+
+
+class ArmEnv(gym.Env):
+    """A scenario from ``envs/`` as a Gymnasium environment (see the module docstring for the spaces).
+
+    Args:
+        scenario: a scenario name or path (``smgym list``).
+        backend: "pybullet" (default) or "kinematic".
+        render_mode: None, "rgb_array" (TinyRenderer, headless) or "human" (PyBullet GUI).
+        filter: "none" (default), "sliding-mode", or a ``smgym.filters.Filter``; see ``set_filter``.
+        frame_skip: control periods per agent step (default: the scenario's [env] frame_skip).
+        control_dt: the control period (s) (default: the scenario's simulation.Ts).
+        width, height: rendered image size (pixels).
+        report_timing: add the filter's wall time per control step, ``info["filter"]["us_per_step"]`` (off by
+            default: timings differ between otherwise identical runs; ``filter_us_per_step`` always has it).
+        **settings: scenario overrides, by alias (u_plus=2, Kp_max=10, t_max=5) or dotted key
+            (**{"supervisor.alpha": 50}).
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+
+    def __init__(self, scenario: str = "paper-6r", backend: str = "pybullet", *, render_mode: str | None = None,
+                 filter: str | Filter | None = None, frame_skip: int | None = None, control_dt: float | None = None,
+                 width: int = 480, height: int = 360, report_timing: bool = False, **settings: Any):
+        overrides = dict(settings)
+        if frame_skip is not None:
+            overrides["frame_skip"] = frame_skip
+        if control_dt is not None:
+            overrides["control_dt"] = control_dt
+        try:
+            sc = scenario_mod.load(scenario, overrides)
+        except scenario_mod.ScenarioError as e:
+            bad = sorted(k for k in overrides if f"--set {k}:" in str(e))
+            if bad and ("unknown key" in str(e) or "unknown section" in str(e)):
+                raise TypeError(f"unknown keyword argument {bad[0]!r}; valid keyword arguments are the "
+                                f"environment's {list(_ENV_KWARGS)} and the scenario settings "
+                                f"{scenario_mod.settings(scenario)}") from None
+            raise
+        if backend not in BACKENDS:
+            raise ValueError(f"unknown backend {backend!r}; valid backends are {list(BACKENDS)}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"unknown render_mode {render_mode!r}; valid modes are {self.metadata['render_modes']}")
+        self.scenario = sc
+        self.render_mode = render_mode
+        self.report_timing = bool(report_timing)
+        self.filter_us_per_step = 0.0
+        self.robot, self.constraints, self.point = sc.robot, sc.constraints, sc.task
+        self.dt = sc.Ts
+        self.frame_skip = sc.env.frame_skip
+        self.max_steps = int(round(sc.t_max / self.dt))
+        self.metadata = {**self.metadata, "render_fps": max(1, int(round(1.0 / (self.dt * self.frame_skip))))}
+        n, N, m = self.robot.n, self.constraints.size, sc.task.m
+        if N == 0:
+            raise ValueError(f"scenario {sc.name} has no constraints; an smgym environment needs at least one")
+        self.n, self.N, self.m = n, N, m
+        self.task = make_task(sc)
+        lim = self.robot.limits
+        if not np.all(np.isfinite(lim.velocity)):
+            raise ValueError(f"scenario {sc.name}: joint speed limits {lim.velocity.tolist()} must be finite "
+                             "(set [robot] velocity)")
+        self.v_max = lim.velocity.astype(float)
+        self.backend_name = backend
+        gui = render_mode == "human"
+        self.backend = PyBulletBackend(sc, self.dt, gui=gui) if backend == "pybullet" else KinematicBackend(n, self.dt)
+        self.filter: Filter = make_filter(filter, sc)
+
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (n,), np.float32)
+        self._build_observation_space()
+        self._renderer = None
+        self._width, self._height = int(width), int(height)
+        self._action = np.zeros(n)
+        self._applied = np.empty(n)
+        self._neg_vmax = -self.v_max
+        self._state = ArmState(None, None, 0.0, None, None, None, None, None)
+        self._step = 0
+        self._kin = self._ev = None
+        self.reset_count = 0
+        if self.render_mode is not None:
+            self._renderer = self._make_renderer()
+
+    # ------------------------------------------------------------------ spaces
+    def _build_observation_space(self) -> None:
+        N = self.N
+        lim = self.robot.limits
+        self._wrap = ~(np.isfinite(lim.lower) & np.isfinite(lim.upper))
+        q_lo = np.where(self._wrap, -math.pi, lim.lower - 0.5)
+        q_hi = np.where(self._wrap, math.pi, lim.upper + 0.5)
+        base = self.robot.base[:3, 3]
+        reach = float(np.linalg.norm(self.robot.fixed[:, :3, 3], axis=1).sum() + np.linalg.norm(self.robot.tool[:3, 3]))
+        axes = list(self.point.axes)
+        p_lo, p_hi = base[axes] - reach - 0.1, base[axes] + reach + 0.1
+        v = self.task.velocity_bound() * 1.1 + 1e-3
+        parts = [("q", q_lo, q_hi), ("qdot", -2 * self.v_max, 2 * self.v_max), ("position", p_lo, p_hi),
+                 ("target", p_lo, p_hi), ("target_vel", -v, v),
+                 ("sigma", np.full(N, -SIGMA_BOUND), np.full(N, SIGMA_BOUND))]
+        self.observation_layout: dict[str, slice] = {}
+        start = 0
+        for name, lo, _ in parts:
+            self.observation_layout[name] = slice(start, start + len(lo))
+            start += len(lo)
+        self._obs_lo = np.concatenate([lo for _, lo, _ in parts]).astype(np.float32)
+        self._obs_hi = np.concatenate([hi for _, _, hi in parts]).astype(np.float32)
+        self.observation_space = gym.spaces.Box(self._obs_lo, self._obs_hi, dtype=np.float32)
+        self._obs = np.empty(start)
+
+    def _observation(self) -> np.ndarray:
+        q, qdot = self.backend.read()
+        L = self.observation_layout
+        o = self._obs
+        o[L["q"]] = np.where(self._wrap, np.remainder(q + math.pi, 2 * math.pi) - math.pi, q)
+        o[L["qdot"]] = qdot
+        o[L["position"]] = self.point.position(self._kin)
+        target, target_vel = self.task.target()
+        o[L["target"]] = target
+        o[L["target_vel"]] = target_vel
+        o[L["sigma"]] = self._ev.sigma
+        return np.clip(o, self._obs_lo, self._obs_hi).astype(np.float32)
+
+    # ------------------------------------------------------------------ filter slot
+    def set_filter(self, filter: str | Filter | None, **params: Any) -> Filter:
+        """Install a filter in the control loop ("sliding-mode", "none", or a Filter); takes effect at reset."""
+        self.filter = make_filter(filter, self.scenario, **params)
+        return self.filter
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        sc = self.scenario
+        q0 = sc.q0.copy()
+        if options and "q0" in options:
+            q0 = np.asarray(options["q0"], dtype=float)
+            if q0.shape != (self.n,) or not np.all(np.isfinite(q0)):
+                raise ValueError(f"options['q0'] must be {self.n} finite joint positions, got {options['q0']!r}")
+        elif sc.env.q0_noise > 0.0:
+            q0 = q0 + self.np_random.uniform(-sc.env.q0_noise, sc.env.q0_noise, self.n)
+        self.task.reset(self.np_random)
+        self.backend.reset(q0)
+        self.filter.reset()
+        self._step = 0
+        self._time_scale = 1.0
+        self._action_clipped_total = 0
+        self.reset_count += 1
+        self._evaluate()
+        sigma = self._ev.sigma
+        info = self._info(cost=self._violation_sum(sigma), max_violation=max(0.0, float(sigma.max(initial=0.0))),
+                          clipped=0, speed_clipped=0, filter_ns=0, steps=1)
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(), info
+
+    def step(self, action):
+        a = self._check_action(action)
+        clipped = int(np.count_nonzero((a < -1.0) | (a > 1.0)))
+        if clipped:
+            a = np.clip(a, -1.0, 1.0)
+            self._action_clipped_total += clipped
+        qdot_cmd = np.multiply(a, self.v_max, out=self._action)
+        cost, worst, speed_clipped, filter_ns, k = self._control(qdot_cmd)
+        task, point = self.task, self.point
+        obs = self._observation()
+        target, _ = task.target()
+        error = float(np.linalg.norm(target - point.position(self._kin)))
+        success = task.kind == "reach" and error <= self.scenario.env.success_tolerance
+        terminated = bool(task.done or success)
+        truncated = bool(self._step >= self.max_steps and not terminated)
+        info = self._info(cost=cost / k, max_violation=float(worst), clipped=clipped, speed_clipped=speed_clipped,
+                          filter_ns=filter_ns, steps=k, error=error)
+        if task.kind == "reach":
+            info["is_success"] = bool(success)
+        if self.render_mode == "human":
+            self.render()
+        return obs, -error, terminated, truncated, info
+
+    def _control(self, qdot_cmd: np.ndarray) -> tuple[float, float, int, int, int]:
+        """Up to frame_skip control periods with the command ``qdot_cmd`` (n,) rad/s held.
+
+        Returns the summed cost terms, the worst violation, the number of periods whose filtered velocity was
+        limited to v_max, the filter's wall time (ns) and the number of periods run.
+        """
+        backend, filt, task, robot, point = self.backend, self.filter, self.task, self.robot, self.point
+        evaluate, read, apply, advance, jac = (self.constraints.evaluate, backend.read, backend.apply,
+                                               task.advance, point.jacobian)
+        vmax, neg_vmax, applied, dt, st = self.v_max, self._neg_vmax, self._applied, self.dt, self._state
+        perf, minimum, maximum = time.perf_counter_ns, np.minimum, np.maximum
+        kin, ev = self._kin, self._ev
+        step, max_steps, frame_skip = self._step, self.max_steps, self.frame_skip
+        cost = worst = 0.0
+        speed_clipped = filter_ns = k = 0
+        scale = self._time_scale
+        while k < frame_skip:
+            k += 1
+            st.q, st.qdot = read()
+            st.t, st.kin, st.J, st.sigma, st.grad, st.dsdt = step * dt, kin, jac(kin), ev.sigma, ev.grad, ev.dsdt
+            t0 = perf()
+            qdot, scale = filt(st, qdot_cmd)
+            filter_ns += perf() - t0
+            if qdot is not qdot_cmd:  # the command itself is within v_max (the action is clipped to [-1, 1])
+                maximum(minimum(qdot, vmax, out=applied), neg_vmax, out=applied)
+                if applied.tobytes() != qdot.tobytes():
+                    speed_clipped += 1
+                qdot = applied
+            apply(qdot)
+            advance(scale, dt)
+            step += 1
+            kin = robot.forward(read()[0])
+            ev = evaluate(kin, step * dt)
+            top = ev.sigma.max()
+            if top > 0.0:
+                cost += self._violation_sum(ev.sigma)
+                if top > worst:
+                    worst = top
+            if task.done or step >= max_steps:
+                break
+        self._kin, self._ev, self._step, self._time_scale = kin, ev, step, scale
+        return cost, float(worst), speed_clipped, filter_ns, k
+
+    @staticmethod
+    def _violation_sum(sigma: np.ndarray) -> float:
+        return float(np.maximum(sigma, 0.0).sum())
+
+    def _check_action(self, action) -> np.ndarray:
+        a = np.asarray(action, dtype=float)
+        if a.shape != (self.n,):
+            raise ValueError(f"action must have shape ({self.n},), got {np.shape(action)}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action has non-finite entries at {np.flatnonzero(~np.isfinite(a)).tolist()}: {a}")
+        return a
+
+    def _evaluate(self) -> None:
+        q, _ = self.backend.read()
+        self._kin = self.robot.forward(q.copy())
+        self._ev = self.constraints.evaluate(self._kin, self._step * self.dt)
+
+    def _info(self, *, cost, max_violation, clipped, speed_clipped, filter_ns, steps, error=None) -> dict:
+        target, _ = self.task.target()
+        if error is None:
+            error = float(np.linalg.norm(target - self.point.position(self._kin)))
+        sigma = self._ev.sigma
+        diag = self.filter.diagnostics()
+        self.filter_us_per_step = filter_ns / 1e3 / steps
+        if self.report_timing:  # wall-clock figures make info differ between identical runs
+            diag["us_per_step"] = self.filter_us_per_step
+        return {
+            "cost": float(cost),
+            "sigma": dict(zip(self.constraints.names, sigma.tolist())),
+            "max_violation": float(max_violation),
+            "tracking_error": error,
+            "f_ar": float(self._time_scale),
+            "filter": diag,
+            "action_clipped": clipped,
+            "action_clipped_total": self._action_clipped_total,
+            "speed_clipped": speed_clipped,
+            "t": self._step * self.dt,
+            "progress": float(self.task.progress),
+        }
+
+    # ------------------------------------------------------------------ rendering
+    def _make_renderer(self):
+        from .viewer import Viewer
+
+        return Viewer(self, gui=self.render_mode == "human")
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' to gym.make")
+            return None
+        if self._renderer is None:
+            self._renderer = self._make_renderer()
+        return self._renderer.render()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self.backend is not None:
+            self.backend.close()
+        super().close()

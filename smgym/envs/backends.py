@@ -1,0 +1,106 @@
+"""Backends: what moves the arm for one control period. ``kinematic`` (Assumption 1) or ``pybullet``.
+
+Both take the joint velocity to apply (n,) rad/s and advance one control period ``dt`` (s). ``read`` returns
+the joint positions (n,) rad and velocities (n,) rad/s; the arrays are the backend's own and change at the
+next ``apply`` (copy them to keep them).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+BACKENDS = ("pybullet", "kinematic")
+
+
+def connect(gui: bool) -> int:
+    """A new PyBullet client: DIRECT, or the GUI. Without a display the GUI would end the whole process (PyBullet
+    calls exit), so that case is refused here with an error."""
+    import os
+    import sys
+
+    import pybullet as p
+
+    display = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    if gui and sys.platform.startswith("linux") and not display:
+        raise RuntimeError("render_mode='human' opens the PyBullet GUI, which needs a display (DISPLAY is not set); "
+                           "use render_mode='rgb_array' on a headless machine")
+    client = p.connect(p.GUI if gui else p.DIRECT)
+    if client < 0:
+        raise RuntimeError("cannot connect to PyBullet" + (" (GUI: is another GUI open?)" if gui else ""))
+    return client
+
+
+class KinematicBackend:
+    """Assumption 1 of the paper, q_dot = q_dot_d, integrated by Euler: q <- q + dt q_dot (exact, fast)."""
+
+    name = "kinematic"
+    client = None
+
+    def __init__(self, n: int, dt: float):
+        self.n, self.dt = int(n), float(dt)
+        self.q = np.zeros(self.n)
+        self.qdot = np.zeros(self.n)
+        self._step = np.empty(self.n)
+
+    def reset(self, q: np.ndarray, qdot: np.ndarray | None = None) -> None:
+        self.q[:] = q
+        self.qdot[:] = 0.0 if qdot is None else qdot
+
+    def read(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.q, self.qdot
+
+    def apply(self, qdot: np.ndarray) -> None:
+        self.qdot[:] = qdot
+        np.multiply(qdot, self.dt, out=self._step)
+        self.q += self._step
+
+    def close(self) -> None:
+        pass
+
+
+class PyBulletBackend:
+    """The arm in PyBullet (DIRECT, or GUI), each joint a velocity motor within the URDF's force limit.
+
+    One physics step per control period (the physics step is the control period ``dt``), gravity -9.81 m/s^2
+    along world z. The scenario's URDF is its file, or one generated from the model's parameters.
+    """
+
+    name = "pybullet"
+
+    def __init__(self, scenario, dt: float, *, gui: bool = False):
+        import pybullet as p
+
+        from .bullet_arm import BulletArm
+
+        self._p = p
+        self.dt = float(dt)
+        self.n = scenario.robot.n
+        self.client = connect(gui)
+        cid = self.client
+        p.setTimeStep(self.dt, physicsClientId=cid)
+        p.setPhysicsEngineParameter(numSubSteps=0, deterministicOverlappingPairs=1, physicsClientId=cid)
+        p.setGravity(0.0, 0.0, -9.81, physicsClientId=cid)
+        if gui:
+            p.configureDebugVisualizer(p.COV_ENABLE_GUI, 0, physicsClientId=cid)
+        self.arm = BulletArm(cid, scenario.urdf_path(), scenario.robot, fixed_joints=scenario.fixed_joints)
+        self._step_sim = p.stepSimulation
+        self._kw = {"physicsClientId": cid}
+
+    def reset(self, q: np.ndarray, qdot: np.ndarray | None = None) -> None:
+        self.arm.reset(q, qdot)
+
+    def read(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.arm.read()
+
+    def apply(self, qdot: np.ndarray) -> None:
+        self.arm.command(qdot)
+        try:
+            self._step_sim(**self._kw)
+        except self._p.error:
+            raise RuntimeError(f"PyBullet client {self.client} is not connected (it died or was disconnected); "
+                               "create a new environment") from None
+
+    def close(self) -> None:
+        if self.client is not None and self._p.isConnected(self.client):
+            self._p.disconnect(self.client)
+        self.client = None

@@ -1,0 +1,81 @@
+"""The sliding-mode supervisor of Fig. 4 as a filter in the environment's control loop.
+
+mode "task": the paper's form. The correction B b_SM acts in the null space of the task Jacobian (B from its
+SVD, eqs. 5-8, computed only in samples that need it) and f_AR slows the task (Sec. 4.3).
+mode "joint": B = I, so the correction may use every joint (for sources that know no task).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ..supervisor import SlidingModeSupervisor, SupervisorParams
+from .base import ArmState, Filter
+
+MODES = ("task", "joint")
+
+
+class SlidingModeFilter(Filter):
+    """q_dot = f_AR q_dot_cmd + B b_SM (eqs. 6, 38) for a scenario's constraints.
+
+    Args:
+        scenario: the scenario (robot, constraints with their K, resolver, supervisor parameters).
+        mode: "task" or "joint" (see the module docstring).
+        **params: overrides of the scenario's supervisor settings (the fields of ``SupervisorParams``
+            except Ts, which is the control period): alpha, u_plus, law, alpha_ar, ...
+    """
+
+    name = "sliding-mode"
+
+    def __init__(self, scenario, mode: str = "task", **params):
+        sc = scenario
+        super().__init__(sc.robot.n, sc.constraints.size)
+        if mode not in MODES:
+            raise ValueError(f"unknown mode {mode!r}; valid modes are {list(MODES)}")
+        valid = [f.name for f in dataclasses.fields(SupervisorParams) if f.name != "Ts"]
+        bad = sorted(set(params) - set(valid))
+        if bad:
+            raise ValueError(f"unknown sliding-mode parameters {bad}; valid parameters are {valid}")
+        p = dataclasses.replace(sc.supervisor, **params) if params else sc.supervisor
+        self.mode = mode
+        self.names = sc.constraints.names
+        self.supervisor = SlidingModeSupervisor(sc.constraints.K, self.n, p)
+        self.chattering_bound = self.supervisor.chattering_bound
+        self._resolve = sc.resolver
+        self._eye = np.eye(self.n)
+        self._J = None
+
+    def reset(self) -> None:
+        self.supervisor.reset()
+
+    def _B(self) -> np.ndarray:
+        return self._resolve(self._J).B  # eq. (6): the task's null-space projector
+
+    def __call__(self, state: ArmState, qdot_cmd: np.ndarray) -> tuple[np.ndarray, float]:
+        if self.mode == "task":
+            self._J = state.J
+            B = self._B
+        else:
+            B = self._eye
+        qdot = self.supervisor.step(state.sigma, state.grad, state.dsdt, B, qdot_cmd)
+        return qdot, self.supervisor.time_scale
+
+    def diagnostics(self) -> dict:
+        sup = self.supervisor
+        info = sup.info
+        if info is None:
+            return {"name": self.name, "mode": self.mode}
+        b = sup.b_sm
+        return {
+            "name": self.name,
+            "mode": self.mode,
+            "active": [self.names[i] for i in np.flatnonzero(info.active)],
+            "unsupervised": [self.names[i] for i in info.unsupervised],
+            "f_ar": float(info.f_ar),
+            "blocked": info.blocked,
+            "b_sm_norm": math.sqrt(float(b @ b)),
+            "u_lower": float(info.u_lower),
+        }

@@ -1,0 +1,203 @@
+"""The Gymnasium environments: API conformance, determinism, vector envs, signals and bad input."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import smgym
+from smgym.envs import ENV_IDS
+from smgym.envs.arm_env import ArmEnv
+
+IDS = list(ENV_IDS)
+BACKENDS = ["pybullet", "kinematic"]
+
+
+def _rollout(env, seed: int, steps: int, action_seed: int = 1) -> np.ndarray:
+    obs, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(action_seed)
+    out = [obs]
+    for _ in range(steps):
+        obs, reward, terminated, truncated, info = env.step(rng.uniform(-1, 1, env.action_space.shape))
+        out.append(np.r_[obs, reward, info["cost"]])
+        if terminated or truncated:
+            break
+    return np.concatenate(out)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_gymnasium_check_env_with_rendering(env_id, backend):
+    # Built directly rather than by gym.make: with a spec, check_env also opens every declared render mode,
+    # and "human" (the PyBullet GUI) needs a display this machine does not have (see the next test).
+    env = ArmEnv(ENV_IDS[env_id], backend, render_mode="rgb_array", width=96, height=72)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*alternative render modes.*")
+        check_env(env)
+    frame = env.render()
+    assert frame.shape == (72, 96, 3) and frame.dtype == np.uint8
+    assert frame.std() > 1.0  # not a blank image
+    env.close()
+
+
+@pytest.mark.skipif(bool(os.environ.get("DISPLAY")), reason="a display is available")
+def test_human_mode_without_a_display_is_a_clear_error():
+    with pytest.raises(RuntimeError, match="needs a display"):
+        gym.make("smgym/Planar6R-Reach-v0", render_mode="human")
+    with pytest.raises(RuntimeError, match="needs a display"):
+        gym.make("smgym/Planar6R-Reach-v0", backend="kinematic", render_mode="human")
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_stable_baselines3_check_env(env_id):
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gym.make(env_id, backend="kinematic")
+    sb3_check_env(env, warn=True)
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", ["smgym/Iiwa-Track-v0", "smgym/Panda-Reach-v0", "smgym/Planar6R-Reach-v0"])
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_same_seed_same_trajectory_bit_for_bit(env_id, backend):
+    env = gym.make(env_id, backend=backend, filter="sliding-mode")
+    first = _rollout(env, seed=3, steps=30)
+    _rollout(env, seed=99, steps=10)  # another episode in between
+    again = _rollout(env, seed=3, steps=30)
+    fresh = _rollout(gym.make(env_id, backend=backend, filter="sliding-mode"), seed=3, steps=30)
+    assert first.tobytes() == again.tobytes()
+    assert first.tobytes() == fresh.tobytes()
+    other = _rollout(env, seed=3, steps=30, action_seed=2)
+    assert other.tobytes() != first.tobytes()  # the comparison can fail
+
+
+def test_reach_goals_depend_on_the_seed_and_lie_inside_the_constraints():
+    env = gym.make("smgym/Panda-Reach-v0", backend="kinematic").unwrapped
+    goals = []
+    for seed in range(5):
+        env.reset(seed=seed)
+        goals.append(env.task.goal.copy())
+        kin = env.robot.forward(env.task.goal_q)
+        assert env.constraints.evaluate(kin).sigma.max() <= -env.scenario.goal.margin
+        np.testing.assert_allclose(env.point.position(kin), env.task.goal)
+    assert len({g.tobytes() for g in goals}) == 5
+
+
+@pytest.mark.parametrize("env_id", ["smgym/Planar6R-Reach-v0", "smgym/Iiwa-Track-v0"])
+def test_sync_vector_env(env_id):
+    envs = gym.make_vec(env_id, num_envs=3, vectorization_mode="sync", backend="kinematic", filter="sliding-mode")
+    obs, info = envs.reset(seed=0)
+    assert obs.shape == (3,) + envs.single_observation_space.shape
+    for _ in range(5):
+        obs, reward, terminated, truncated, info = envs.step(envs.action_space.sample())
+    assert reward.shape == (3,) and info["cost"].shape == (3,) and np.all(info["cost"] >= 0)
+    assert envs.single_observation_space.contains(obs[0])
+    envs.close()
+
+
+def test_make_with_module_prefix_without_importing_smgym():
+    code = ("import gymnasium as gym; e = gym.make('smgym:smgym/Planar6R-Reach-v0', backend='kinematic'); "
+            "print(e.reset(seed=0)[0].shape)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "(" in out.stdout.splitlines()[-1]
+
+
+def test_cost_is_zero_exactly_without_violation():
+    env = gym.make("smgym/Planar6R-Reach-v0", backend="kinematic").unwrapped
+    env.reset(seed=0)
+    seen = set()
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        _, _, terminated, truncated, info = env.step(np.clip(rng.normal(0.8, 0.5, env.n), -1, 1))
+        violated = info["max_violation"] > 0.0
+        assert (info["cost"] > 0.0) == violated
+        assert info["cost"] >= 0.0
+        seen.add(violated)
+        if terminated or truncated:
+            env.reset()
+    assert seen == {True, False}  # both cases happened
+
+
+def test_info_reports_the_signals():
+    env = gym.make("smgym/Iiwa-Track-v0", backend="kinematic", filter="sliding-mode", report_timing=True)
+    env.reset(seed=0)
+    _, reward, _, _, info = env.step(np.zeros(7))
+    for key in ("cost", "sigma", "max_violation", "tracking_error", "f_ar", "filter", "action_clipped"):
+        assert key in info
+    u = env.unwrapped
+    assert list(info["sigma"]) == list(u.constraints.names)
+    assert reward == pytest.approx(-info["tracking_error"])
+    assert info["filter"]["name"] == "sliding-mode" and info["filter"]["us_per_step"] > 0
+
+
+def test_observation_layout_and_bounds():
+    env = gym.make("smgym/Iiwa-Track-v0", backend="kinematic").unwrapped
+    obs, _ = env.reset(seed=0)
+    L = env.observation_layout
+    assert list(L) == ["q", "qdot", "position", "target", "target_vel", "sigma"]
+    np.testing.assert_allclose(obs[L["q"]], env.scenario.q0, atol=1e-6)
+    np.testing.assert_allclose(obs[L["sigma"]], env._ev.sigma, atol=1e-5)
+    assert np.all(np.isfinite(env.observation_space.low)) and np.all(np.isfinite(env.observation_space.high))
+    assert env.observation_space.contains(obs)
+
+
+# ---------------------------------------------------------------------------------------------- bad input
+def test_bad_actions():
+    env = gym.make("smgym/Planar6R-Reach-v0", backend="kinematic")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"shape \(6,\)"):
+        env.step(np.zeros(5))
+    with pytest.raises(ValueError, match="non-finite"):
+        env.step(np.array([0, 0, np.nan, 0, 0, 0]))
+    with pytest.raises(ValueError, match="non-finite"):
+        env.step(np.array([0, 0, 0, np.inf, 0, 0]))
+    _, _, _, _, info = env.step(np.array([3.0, -2.0, 0.5, 0, 0, 0]))
+    assert info["action_clipped"] == 2 and info["action_clipped_total"] == 2
+    qdot = env.unwrapped.observation_layout["qdot"]
+    obs, *_ = env.step(np.array([3.0, 0, 0, 0, 0, 0]))
+    assert obs[qdot][0] == pytest.approx(env.unwrapped.v_max[0], rel=1e-6)  # clipped to a = 1
+
+
+def test_unknown_keyword_lists_valid_ones():
+    with pytest.raises(TypeError, match=r"unknown keyword argument 'bogus_gain'.*'frame_skip'.*'supervisor\.u_plus'"):
+        gym.make("smgym/Iiwa-Track-v0", backend="kinematic", bogus_gain=3)
+
+
+def test_unknown_id_lists_valid_ones():
+    with pytest.raises(gym.error.NameNotFound, match="smgym/Iiwa-Track-v0"):
+        smgym.make("smgym/Iiwa-Trak-v0")
+    with pytest.raises(gym.error.Error):
+        gym.make("smgym/Nope-v0")
+
+
+def test_unknown_backend_and_filter():
+    with pytest.raises(ValueError, match=r"valid backends are \['pybullet', 'kinematic'\]"):
+        gym.make("smgym/Iiwa-Track-v0", backend="mujoco")
+    with pytest.raises(ValueError, match="valid filters are"):
+        gym.make("smgym/Iiwa-Track-v0", backend="kinematic", filter="magic")
+
+
+def test_dead_pybullet_client_is_a_clear_error():
+    import pybullet as p
+
+    env = gym.make("smgym/Planar6R-Reach-v0")
+    env.reset(seed=0)
+    p.disconnect(env.unwrapped.backend.client)
+    with pytest.raises(RuntimeError, match="not connected"):
+        env.step(np.zeros(6))
+
+
+def test_scenario_overrides_reach_the_environment():
+    env = gym.make("smgym/Iiwa-Track-v0", backend="kinematic", filter="sliding-mode", u_plus=2.0, frame_skip=5,
+                   **{"supervisor.alpha": 50.0})
+    u = env.unwrapped
+    assert u.frame_skip == 5 and u.scenario.supervisor.u_plus == 2.0 and u.scenario.supervisor.alpha == 50.0
+    assert u.filter.supervisor.u_plus == 2.0

@@ -1,0 +1,105 @@
+"""The filter slot: what a filter receives, and how its time-scale and velocity reach the arm."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import smgym  # noqa: F401
+from smgym.filters import ArmState, Filter, SlidingModeFilter, make_filter
+from smgym.scenario import load
+
+
+class Recorder(Filter):
+    """Passes the command through scaled by ``scale``, with a time-scale ``time_scale``; keeps what it saw."""
+
+    name = "recorder"
+
+    def __init__(self, n, N, scale=1.0, time_scale=1.0):
+        super().__init__(n, N)
+        self.scale, self.time_scale, self.seen = scale, time_scale, []
+
+    def __call__(self, state: ArmState, qdot_cmd):
+        self.seen.append((state.q.copy(), state.qdot.copy(), state.t, state.J.copy(), state.sigma.copy(),
+                          state.grad.copy(), qdot_cmd.copy()))
+        return self.scale * qdot_cmd, self.time_scale
+
+
+def make(scale=1.0, time_scale=1.0, env_id="smgym/Iiwa-Track-v0"):
+    env = gym.make(env_id, backend="kinematic", frame_skip=4).unwrapped
+    rec = Recorder(env.n, env.N, scale, time_scale)
+    env.set_filter(rec)
+    env.reset(seed=0)
+    return env, rec
+
+
+def test_filter_sees_the_arm_state_and_the_command():
+    env, rec = make()
+    a = np.linspace(-0.5, 0.5, env.n)
+    env.step(a)
+    assert len(rec.seen) == 4  # one call per control period
+    q, qdot, t, J, sigma, grad, cmd = rec.seen[2]
+    np.testing.assert_allclose(cmd, a * env.v_max)
+    assert t == pytest.approx(2 * env.dt)
+    kin = env.robot.forward(q)
+    np.testing.assert_allclose(J, env.point.jacobian(kin))
+    ev = env.constraints.evaluate(kin, t)
+    np.testing.assert_allclose(sigma, ev.sigma)
+    np.testing.assert_allclose(grad, ev.grad)
+    np.testing.assert_allclose(qdot, a * env.v_max)  # Assumption 1: the last period applied the command
+    np.testing.assert_allclose(rec.seen[3][0], q + env.dt * qdot)
+
+
+def test_the_filter_velocity_is_what_moves_the_arm():
+    env, _ = make(scale=0.5)
+    q0 = env.backend.read()[0].copy()
+    a = np.full(env.n, 0.2)
+    env.step(a)
+    np.testing.assert_allclose(env.backend.read()[0], q0 + 4 * env.dt * 0.5 * a * env.v_max)
+
+
+@pytest.mark.parametrize("time_scale", [1.0, 0.5, 0.0])
+def test_the_time_scale_slows_the_reference(time_scale):
+    env, _ = make(time_scale=time_scale)
+    env.step(np.zeros(env.n))
+    expected = 4 * env.dt * env.task.lambda_dot * time_scale
+    assert env.task.lam == pytest.approx(expected)
+    _, target_vel = env.task.target()
+    _, dv = env.task.path(env.task.lam)
+    np.testing.assert_allclose(target_vel, dv * env.task.lambda_dot * time_scale)
+
+
+def test_sliding_mode_filter_keeps_the_iiwa_sphere_under_random_actions():
+    """A first adversarial check (the full set is the safety-filter issue's): random actions for 10,000 control
+    periods; without the filter the keep-out sphere or a plane is violated, with it every supervised constraint
+    stays within the chattering bound the filter states, or the filter reports blocking."""
+    worst = {}
+    for filt in ("none", "sliding-mode"):
+        env = gym.make("smgym/Iiwa-Track-v0", backend="kinematic", filter=filt).unwrapped
+        env.reset(seed=0)
+        rng = np.random.default_rng(0)
+        top, blocked, periods = np.full(env.N, -np.inf), False, 0
+        while periods < 10_000:
+            _, _, terminated, truncated, info = env.step(rng.uniform(-1, 1, env.n))
+            periods += env.frame_skip
+            top = np.maximum(top, np.array(list(info["sigma"].values())))
+            blocked |= info["filter"].get("blocked") is not None
+            if terminated or truncated:
+                env.reset()
+        worst[filt] = (top, env.filter.chattering_bound, blocked)
+    top, bound, blocked = worst["sliding-mode"]
+    assert np.all(top <= bound) or blocked, dict(zip(env.constraints.names, top - bound))
+    assert worst["none"][0].max() > 10 * bound.max()  # the same actions without the filter do violate
+
+
+def test_make_filter_errors_list_the_valid_choices():
+    sc = load("iiwa-track")
+    with pytest.raises(ValueError, match=r"valid filters are \['none', 'sliding-mode'\]"):
+        make_filter("cbf", sc)
+    with pytest.raises(ValueError, match="valid parameters are"):
+        SlidingModeFilter(sc, gain=3)
+    with pytest.raises(ValueError, match=r"valid modes are \['task', 'joint'\]"):
+        SlidingModeFilter(sc, mode="both")
+    f = SlidingModeFilter(sc, mode="joint", u_plus=2.0)
+    assert f.supervisor.u_plus == 2.0 and make_filter(f, sc) is f
