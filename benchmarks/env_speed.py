@@ -1,16 +1,20 @@
 """Control steps per second of every environment id, on each backend, with and without the sliding-mode filter.
 
-The agent draws uniform random actions in [-1, 1] (seeded) every frame_skip control steps (the scenario's
-default), so the arm moves and constraints become active; episodes are reset when they end. A control step is
-one period of the loop: constraints, filter, backend. Results go to the terminal and to
-benchmarks/results/env_speed.md.
+Two workloads, each acting every frame_skip control steps (the scenario's default); episodes are reset when they
+end. ``random``: uniform random actions in [-1, 1] (seeded), which keep pushing the arm into its constraints.
+``task``: the resolved-rate controller of eq. (53), q_dot = J^+ (v_ref + Kp_max e) toward the path or goal,
+computed at the agent's rate, so constraints are active only where the task drives the arm into them.
+A control step is one period of the loop: constraints, filter, backend. Results go to the terminal and to
+benchmarks/results/env_speed.md. The machine is shared: figures move by 10-30 % between runs, and the random
+workload's figure depends on how often the random sequence drives the arm into its constraints.
 
-    python benchmarks/env_speed.py [--seconds 3] [--ids smgym/Iiwa-Track-v0 ...]
+    python benchmarks/env_speed.py [--seconds 3] [--ids smgym/Iiwa-Track-v0 ...] [--workloads random task]
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import platform
 import time
 from pathlib import Path
@@ -25,17 +29,27 @@ TARGETS = {("smgym/Iiwa-Track-v0", "pybullet", "sliding-mode"): 8000,
            ("smgym/Iiwa-Track-v0", "kinematic", "sliding-mode"): 20000}
 
 
-def measure(env_id: str, backend: str, filt: str, seconds: float) -> dict:
+def task_action(env) -> np.ndarray:
+    """eq. (53) toward the current target, as a normalised action."""
+    kin, point = env._kin, env.point
+    target, target_vel = env.task.target()
+    kp = env.scenario.controller.Kp_max if env.scenario.controller is not None else 5.0
+    qdot = env.scenario.resolver(point.jacobian(kin)).pinv @ (target_vel + kp * (target - point.position(kin)))
+    return np.clip(qdot / env.v_max, -1.0, 1.0)
+
+
+def measure(env_id: str, backend: str, filt: str, seconds: float, workload: str = "random") -> dict:
     env = gym.make(env_id, backend=backend, filter=filt, report_timing=True).unwrapped
     rng = np.random.default_rng(0)
     env.reset(seed=0)
-    env.step(rng.uniform(-1, 1, env.n))  # warm-up
+    act = (lambda: rng.uniform(-1, 1, env.n)) if workload == "random" else (lambda: task_action(env))
+    env.step(act())  # warm-up
     steps = agent_steps = 0
     filter_us = []
     start = time.perf_counter()
     while time.perf_counter() - start < seconds:
         before = env._step
-        _, _, terminated, truncated, info = env.step(rng.uniform(-1, 1, env.n))
+        _, _, terminated, truncated, info = env.step(act())
         steps += env._step - before
         agent_steps += 1
         filter_us.append(info["filter"]["us_per_step"])
@@ -51,29 +65,30 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seconds", type=float, default=3.0, help="wall time per configuration")
     ap.add_argument("--ids", nargs="*", default=list(ENV_IDS))
+    ap.add_argument("--workloads", nargs="*", default=["random", "task"], choices=["random", "task"])
     ap.add_argument("--no-write", action="store_true", help="do not rewrite the results file")
     args = ap.parse_args()
     rows = []
-    header = f"| id | backend | filter | control steps/s | µs/step | filter µs/step (median) | target |"
+    header = "| id | workload | backend | filter | control steps/s | µs/step | filter µs/step (median) | target |"
     print(header)
-    print("|---|---|---|---|---|---|---|")
-    for env_id in args.ids:
-        for backend in ("pybullet", "kinematic"):
-            for filt in ("none", "sliding-mode"):
-                r = measure(env_id, backend, filt, args.seconds)
-                target = TARGETS.get((env_id, backend, filt))
-                verdict = "" if target is None else f"≥ {target:,}: {'met' if r['steps_per_s'] >= target else 'NOT met'}"
-                row = (f"| {env_id} | {backend} | {filt} | {r['steps_per_s']:,.0f} | {r['us_per_step']:.1f} | "
-                       f"{r['filter_us']:.1f} | {verdict} |")
-                print(row, flush=True)
-                rows.append(row)
+    print("|---|---|---|---|---|---|---|---|")
+    for env_id, workload, backend, filt in itertools.product(args.ids, args.workloads, ("pybullet", "kinematic"),
+                                                              ("none", "sliding-mode")):
+        r = measure(env_id, backend, filt, args.seconds, workload)
+        target = TARGETS.get((env_id, backend, filt))
+        met = target is not None and r["steps_per_s"] >= target
+        verdict = "" if target is None else f"≥ {target:,}: {'met' if met else 'NOT met'}"
+        row = (f"| {env_id} | {workload} | {backend} | {filt} | {r['steps_per_s']:,.0f} | {r['us_per_step']:.1f} | "
+               f"{r['filter_us']:.1f} | {verdict} |")
+        print(row, flush=True)
+        rows.append(row)
     if not args.no_write:
         OUT.parent.mkdir(parents=True, exist_ok=True)
         OUT.write_text(
             "# Environment speed (`python benchmarks/env_speed.py`)\n\n"
             f"Machine: {platform.processor() or platform.machine()}, Python {platform.python_version()}; "
-            f"{args.seconds:.0f} s of random actions per row, the scenario's frame_skip.\n\n"
-            + header + "\n|---|---|---|---|---|---|---|\n" + "\n".join(rows) + "\n")
+            f"{args.seconds:.0f} s per row, the scenario's frame_skip; workloads as in the script's docstring.\n\n"
+            + header + "\n|---|---|---|---|---|---|---|---|\n" + "\n".join(rows) + "\n")
         print(f"wrote {OUT}")
 
 

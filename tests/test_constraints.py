@@ -4,6 +4,9 @@ differences, and ConstraintSet's merging, ordering, K defaults and input checks.
 
 from __future__ import annotations
 
+import copy
+import pickle
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -11,6 +14,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from smgym.constraints import (
+    Constraint,
     ConstraintSet,
     HalfSpace,
     JointRange,
@@ -221,6 +225,8 @@ def test_gradients_match_finite_differences(q, center, R):
 def test_gradients_match_finite_differences_on_a_spatial_arm(q, c, axis):
     if np.linalg.norm(axis) < 0.1:
         axis = np.array([0.0, 0.0, 1.0])
+    # keep the joint-range kink |q - mid| = 0 (mid = 0.05 for every joint) out of the difference stencil
+    q = np.where(np.abs(q - 0.05) < 1e-3, 0.15, q)
     cons = [
         inside_sphere(PUMA_POINTS, c, 1.5),
         outside_circle(PUMA_POINTS, c, 0.3, axis=axis),
@@ -446,9 +452,9 @@ def test_non_positive_half_range_rejected():
 
 
 def test_unknown_names_list_the_valid_ones():
-    with pytest.raises(ValueError, match=r"unknown point 'tip'; planar6 has points \['p1', .*'p6'\]"):
+    with pytest.raises(ValueError, match=r"unknown point 'tip'; planar6r has points \['p1', .*'p6'\]"):
         ConstraintSet(ARM6, [HalfSpace(["tip"], (0, 1, 0), 1.0)])
-    with pytest.raises(ValueError, match=r"unknown joint 'q9'; planar6 has joints \['q1', .*'q6'\]"):
+    with pytest.raises(ValueError, match=r"unknown joint 'q9'; planar6r has joints \['q1', .*'q6'\]"):
         ConstraintSet(ARM6, [JointRange(["q9"], 0.0, 1.0)])
     cs = ConstraintSet(ARM6, [HalfSpace(["p1"], (0, 1, 0), 1.0, names=["a"])])
     with pytest.raises(ValueError, match=r"unknown constraint 'b'; constraints are \['a'\]"):
@@ -475,3 +481,74 @@ def test_sphere_kind_merges_spheres_and_circles():
     cs = ConstraintSet(ARM6, cons)
     assert len(cs.groups) == 1 and isinstance(cs.groups[0], Sphere)
     assert cs.names == ("inside_sphere[p1]", "outside_circle[p2]")
+
+
+# ---------------------------------------------------------------------------- the compiled set
+def _moving_mix():
+    m = Motion(velocity=(0.1, -0.2, 0.05), amplitude=(0.0, 0.1, 0.2), omega=3.0, phase=0.4, count=2)
+    return [
+        HalfSpace(["p6", "p3"], (0.3, -1.0, 0.2), 0.7, motion=m),
+        JointRange(["q2", "q5"], (0.1, -0.2), (1.1, 0.9)),
+        inside_sphere(["p4"], (0.5, -0.5, 0.2), 3.0),
+        outside_circle(["p2", "p5"], (0.2, 0.1, 0.0), 0.4, motion=m),
+    ]
+
+
+def test_each_kind_evaluated_alone_writes_its_rows_of_the_set():
+    cs = ConstraintSet(PUMA, _moving_mix())
+    kin = PUMA.forward(np.array([0.3, 1.2, -2.0, 0.4, -1.0]))
+    ev = cs.evaluate(kin, 0.7)
+    for g, s in zip(cs.groups, cs._slices):
+        sigma, grad, dsdt = np.empty(len(g)), np.empty((len(g), PUMA.n)), np.zeros(len(g))
+        g.evaluate(kin, 0.7, sigma, grad, dsdt)
+        np.testing.assert_array_equal(sigma, ev.sigma[s])
+        np.testing.assert_array_equal(grad, ev.grad[s])
+        np.testing.assert_array_equal(dsdt, ev.dsdt[s])
+
+
+class _Elbow(Constraint):
+    """A kind outside the library that only implements evaluate: sigma = z of point p3 - 0.5 (PUMA)."""
+
+    kind = "elbow"
+
+    def evaluate(self, kin, t, sigma, grad, dsdt):
+        sigma[:] = kin.points[2, 2] - 0.5
+        grad[:] = kin.jacobians[2, 2]
+        dsdt[:] = 0.25
+
+
+def test_kinds_that_only_evaluate_are_evaluated_after_the_compiled_ones():
+    q = np.array([0.3, 1.2, -2.0, 0.4, -1.0])
+    cons = _moving_mix()
+    cs = ConstraintSet(PUMA, cons[:2] + [_Elbow(["elbow"], None)] + cons[2:])
+    ev = cs.evaluate(PUMA.forward(q), 0.7)
+    ref = ConstraintSet(PUMA, cons).evaluate(PUMA.forward(q), 0.7)
+    i = cs.index("elbow")
+    kin = PUMA.forward(q)
+    assert ev.sigma[i] == kin.points[2, 2] - 0.5 and ev.dsdt[i] == 0.25
+    np.testing.assert_array_equal(ev.grad[i], kin.jacobians[2, 2])
+    others = np.arange(cs.size) != i
+    np.testing.assert_array_equal(ev.sigma[others], ref.sigma)
+    np.testing.assert_array_equal(ev.grad[others], ref.grad)
+    np.testing.assert_array_equal(ev.dsdt[others], ref.dsdt)
+
+    class Nothing(Constraint):
+        kind = "nothing"
+
+    with pytest.raises(NotImplementedError, match="neither compile nor evaluate"):
+        ConstraintSet(PUMA, [Nothing(["x"], None)]).evaluate(kin)
+
+
+def test_evaluations_are_fresh_and_copied_or_pickled_sets_agree():
+    cs = ConstraintSet(PUMA, _moving_mix())
+    kin = PUMA.forward(np.array([0.3, 1.2, -2.0, 0.4, -1.0]))
+    first = cs.evaluate(kin, 0.7)
+    kept = [first.sigma.copy(), first.grad.copy(), first.dsdt.copy()]
+    cs.evaluate(PUMA.forward(np.zeros(5)), 2.0)
+    for a, b in zip((first.sigma, first.grad, first.dsdt), kept):
+        np.testing.assert_array_equal(a, b)
+    for other in (copy.deepcopy(cs), pickle.loads(pickle.dumps(cs))):
+        ev = other.evaluate(kin, 0.7)
+        cs.evaluate(PUMA.forward(np.ones(5)), 1.0)  # the original's scratch is not the copy's
+        for a, b in zip((ev.sigma, ev.grad, ev.dsdt), kept):
+            np.testing.assert_array_equal(a, b)

@@ -201,3 +201,13 @@ def test_scenario_overrides_reach_the_environment():
     u = env.unwrapped
     assert u.frame_skip == 5 and u.scenario.supervisor.u_plus == 2.0 and u.scenario.supervisor.alpha == 50.0
     assert u.filter.supervisor.u_plus == 2.0
+
+
+def test_kinematic_backend_stops_at_the_urdf_joint_limits():
+    env = gym.make("smgym/Iiwa-Track-v0", backend="kinematic").unwrapped
+    env.reset(seed=0)
+    for _ in range(100):
+        env.step(np.ones(env.n))
+    q = env.backend.read()[0]
+    np.testing.assert_array_equal(q, np.minimum(q, env.robot.limits.upper))
+    assert np.any(q == env.robot.limits.upper)  # it did reach a stop

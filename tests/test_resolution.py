@@ -273,3 +273,35 @@ def test_bad_weights_rejected():
         Resolver(3, Wp=np.ones((2, 3)))
     with pytest.raises(ValueError, match="Wq has non-finite entries"):
         Resolver(2, Wq=[[1.0, np.nan], [0.0, 1.0]])
+
+
+# ---------------------------------------------------------------------------------------------- NullSpace
+@pytest.mark.parametrize("m,n", [(1, 4), (2, 6), (3, 7), (4, 7)])
+def test_null_space_matches_the_resolver_projector(m, n):
+    from smgym.resolution import NullSpace
+
+    rng = np.random.default_rng(m * 10 + n)
+    resolver = Resolver(n)
+    ns = NullSpace(resolver)
+    for k in range(100):
+        J = rng.normal(size=(m, n))
+        if k % 4 == 0 and m > 1:
+            J[-1] = J[0] * (1 + 1e-9)  # rank-deficient to rcond: the SVD must decide the rank
+        v = rng.normal(size=n)
+        B = resolver(J).B
+        ns.update(J)
+        np.testing.assert_allclose(ns.apply(v), B @ v, atol=1e-12)
+        np.testing.assert_allclose(ns.matrix(), B, atol=1e-12)
+        np.testing.assert_allclose(J @ ns.matrix(), 0.0, atol=1e-12)
+
+
+def test_null_space_of_a_weighted_resolver_is_the_resolvers():
+    from smgym.resolution import NullSpace
+
+    rng = np.random.default_rng(1)
+    Wq = np.diag(rng.uniform(0.5, 2.0, 5))
+    resolver = Resolver(5, Wq=Wq)
+    ns = NullSpace(resolver)
+    J = rng.normal(size=(2, 5))
+    ns.update(J)
+    np.testing.assert_allclose(ns.matrix(), resolver(J).B, atol=1e-14)

@@ -7,7 +7,9 @@ values printed by Corke's Robotics Toolbox, or PyBullet's own URDF parser and ki
 
 from __future__ import annotations
 
+import copy
 import os
+import pickle
 
 import numpy as np
 import pybullet as pb
@@ -223,6 +225,51 @@ def test_batched_positions_agree_with_forward():
         np.testing.assert_allclose(points[idx], kin.points, atol=1e-12)
     with pytest.raises(ValueError, match=r"q must have shape \(\.\.\., 4\), got \(2, 3\)"):
         ch.positions(np.zeros((2, 3)))
+
+
+@pytest.mark.parametrize("n", [8, 9, 12, 16])
+def test_long_chains_agree_with_batched_positions_and_finite_differences(n):
+    """Chains longer than the scenarios' need more prefix-product levels (and identity pads) in forward."""
+    rng = np.random.default_rng(n)
+    ch = random_chain(rng, n)
+    q = rng.uniform(-np.pi, np.pi, n)
+    kin = ch.forward(q)
+    frames, points = ch.positions(q[None])
+    np.testing.assert_allclose(kin.frames, frames[0], atol=1e-12)
+    np.testing.assert_allclose(kin.points, points[0], atol=1e-12)
+    fd = central_difference(lambda x: ch.forward(x).points, q)
+    np.testing.assert_allclose(kin.jacobians, fd, atol=1e-7)
+
+
+def test_forward_returns_fresh_arrays_that_later_calls_leave_alone():
+    ch = random_chain(np.random.default_rng(2), 5)
+    first = ch.forward(np.full(5, 0.3))
+    kept = [a.copy() for a in (first.frames, first.points, first.jacobians)]
+    second = ch.forward(np.full(5, -1.1))
+    for a, b in zip((first.frames, first.points, first.jacobians), kept):
+        np.testing.assert_array_equal(a, b)
+    for a, b in zip((first.frames, first.points, first.jacobians), (second.frames, second.points, second.jacobians)):
+        assert not np.shares_memory(a, b)
+
+
+def test_copied_and_pickled_chains_compute_the_same_kinematics():
+    """forward works in scratch views built per chain: copies and pickles rebuild theirs."""
+    ch = random_chain(np.random.default_rng(4), 6)
+    q = np.linspace(-1.0, 1.0, 6)
+    expected = ch.forward(q)
+    for other in (copy.deepcopy(ch), pickle.loads(pickle.dumps(ch))):
+        kin = other.forward(q)
+        for f in ("frames", "points", "jacobians"):
+            np.testing.assert_array_equal(getattr(kin, f), getattr(expected, f))
+        ch.forward(-q)  # the original's scratch is not the copy's
+        np.testing.assert_array_equal(other.forward(q).jacobians, expected.jacobians)
+
+
+def test_chain_without_points_has_empty_points_and_jacobians():
+    ch = planar(3)
+    kin = SerialChain(ch.fixed, ch.axes, []).forward(np.array([0.1, 0.2, 0.3]))
+    assert kin.points.shape == (0, 3) and kin.jacobians.shape == (0, 3, 3)
+    np.testing.assert_allclose(kin.frames, ch.forward(np.array([0.1, 0.2, 0.3])).frames, atol=1e-15)
 
 
 def test_kinstate_shapes():

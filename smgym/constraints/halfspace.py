@@ -6,8 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..robots.chain import KinState
-from .base import default_names, rows
+from .base import Plan, Step, default_names, rows
 from .motion import Motion
 from .points import PointConstraint
 
@@ -41,12 +40,22 @@ class HalfSpace(PointConstraint):
         self.normal = nrm / length[:, None]
         self.offset = rows("half-space offset", offset, k) / length
 
-    def evaluate(self, kin: KinState, t: float, sigma, grad, dsdt) -> None:
-        p, Jp = self.gather(kin)
-        np.einsum("ki,ki->k", self.normal, p, out=sigma)
-        sigma -= self.offset
-        np.einsum("ki,kin->kn", self.normal, Jp, out=grad)
-        if self.motion.moving:
-            d, v = self.motion.at(t)
-            sigma -= (self.normal * d).sum(axis=1)
-            dsdt[:] = -(self.normal * v).sum(axis=1)
+    def compile(self, plan: Plan, span: slice, aux: slice, extra: slice) -> Step | None:
+        # eqs. (60)-(62): sigma = n^T p - offset and grad = n^T J, both affine: a row of L and a row of W
+        r = np.arange(span.start, span.stop)[:, None]
+        cols = plan.point_cols(self._idx)
+        plan.L[r, cols] = self.normal
+        plan.L[r[:, 0], plan.one] = -self.offset
+        plan.W[r, cols] = self.normal
+        plan.uses_points = True
+        if not self.motion.moving:
+            return None
+        plan.moving = True
+        sigma, dsdt, normal, motion = plan.sigma[span], plan.dsdt[span], self.normal, self.motion
+
+        def step(t: float) -> None:  # the plane moves by d(t): sigma -= n^T d(t), d sigma / dt = -n^T v(t)
+            d, v = motion.at(t)
+            np.subtract(sigma, (normal * d).sum(axis=1), out=sigma)
+            dsdt[:] = -(normal * v).sum(axis=1)
+
+        return step

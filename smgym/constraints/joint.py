@@ -7,8 +7,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from .._checks import positive
-from ..robots.chain import KinState, SerialChain
-from .base import Constraint, default_names, rows
+from ..robots.chain import SerialChain
+from .base import Constraint, Plan, Step, default_names, rows
 
 
 class JointRange(Constraint):
@@ -38,7 +38,6 @@ class JointRange(Constraint):
         for h in self.half_range:
             positive("joint half range", h)
         self._cols = np.zeros(0, dtype=int)
-        self._rows_idx = np.arange(k)
 
     @classmethod
     def from_range(cls, joints, mid, motion_range, **kw) -> JointRange:
@@ -55,16 +54,33 @@ class JointRange(Constraint):
     def concat(cls, items: Sequence[JointRange]) -> JointRange:
         out = super().concat(items)
         out.joints = tuple(j for i in items for j in i.joints)
-        out._rows_idx = np.arange(len(out.joints))
         return out
 
     def bind(self, robot: SerialChain) -> None:
+        super().bind(robot)
         self._cols = np.array([robot.joint_index(j) for j in self.joints], dtype=int)
-        self._inv = 1.0 / self.half_range
-        self._unit = np.zeros((len(self.joints), robot.n))  # row i: 1 / half_range at joint i's column
-        self._unit[self._rows_idx, self._cols] = self._inv
 
-    def evaluate(self, kin: KinState, t: float, sigma, grad, dsdt) -> None:
-        e = kin.q[self._cols] - self.mid
-        sigma[:] = np.abs(e) * self._inv - 1.0
-        np.multiply(np.sign(e)[:, None], self._unit, out=grad)
+    def layout(self) -> tuple[int, int]:
+        return 0, len(self)  # row i of U: 1 / half_range at joint i's column
+
+    def compile(self, plan: Plan, span: slice, aux: slice, extra: slice) -> Step | None:
+        k = len(self)
+        r = np.arange(span.start, span.stop)
+        plan.L[r, plan.q_col(self._cols)] = 1.0  # y = q_j - mid, exactly
+        plan.L[r, plan.one] = -self.mid
+        u = np.arange(extra.start, extra.stop)
+        inv = 1.0 / self.half_range
+        plan.JU[u, self._cols] = inv
+        plan.uses_q = True
+        e = plan.sigma[span]
+        one = np.ones(k)
+        W_flat = plan.W_flat
+        w_at = r * plan.W.shape[1] + u  # W[row i, U row i]: sign(q_j - mid), so grad = sign(e) / h at column j
+
+        def step(t: float) -> None:
+            W_flat[w_at] = np.sign(e)
+            np.abs(e, out=e)
+            np.multiply(e, inv, out=e)
+            np.subtract(e, one, out=e)  # eqs. (57), (58), (63): |q_j - mid| / h - 1
+
+        return step

@@ -30,6 +30,7 @@ class PointConstraint(Constraint):
         return out
 
     def bind(self, robot: SerialChain) -> None:
+        super().bind(robot)
         self._idx = np.array([robot.point_index(p) for p in self.points], dtype=int)
 
     def gather(self, kin: KinState) -> tuple[np.ndarray, np.ndarray]:

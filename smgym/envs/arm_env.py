@@ -105,7 +105,10 @@ class ArmEnv(gym.Env):
         self.v_max = lim.velocity.astype(float)
         self.backend_name = backend
         gui = render_mode == "human"
-        self.backend = PyBulletBackend(sc, self.dt, gui=gui) if backend == "pybullet" else KinematicBackend(n, self.dt)
+        if backend == "pybullet":
+            self.backend = PyBulletBackend(sc, self.dt, gui=gui)
+        else:
+            self.backend = KinematicBackend(n, self.dt, lim.lower, lim.upper)
         self.filter: Filter = make_filter(filter, sc)
 
         self.action_space = gym.spaces.Box(-1.0, 1.0, (n,), np.float32)

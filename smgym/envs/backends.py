@@ -31,16 +31,24 @@ def connect(gui: bool) -> int:
 
 
 class KinematicBackend:
-    """Assumption 1 of the paper, q_dot = q_dot_d, integrated by Euler: q <- q + dt q_dot (exact, fast)."""
+    """Assumption 1 of the paper, q_dot = q_dot_d, integrated by Euler: q <- q + dt q_dot (exact, fast).
+
+    Finite position limits (``lower``, ``upper``, rad) act as hard stops, as PyBullet's joint limits do: q is held
+    at the limit and the velocity reported there is the one that moved it.
+    """
 
     name = "kinematic"
     client = None
 
-    def __init__(self, n: int, dt: float):
+    def __init__(self, n: int, dt: float, lower: np.ndarray | None = None, upper: np.ndarray | None = None):
         self.n, self.dt = int(n), float(dt)
         self.q = np.zeros(self.n)
         self.qdot = np.zeros(self.n)
         self._step = np.empty(self.n)
+        lo = np.full(self.n, -np.inf) if lower is None else np.asarray(lower, dtype=float)
+        hi = np.full(self.n, np.inf) if upper is None else np.asarray(upper, dtype=float)
+        self._limited = bool(np.isfinite(lo).any() or np.isfinite(hi).any())
+        self._lo, self._hi = lo, hi
 
     def reset(self, q: np.ndarray, qdot: np.ndarray | None = None) -> None:
         self.q[:] = q
@@ -53,6 +61,8 @@ class KinematicBackend:
         self.qdot[:] = qdot
         np.multiply(qdot, self.dt, out=self._step)
         self.q += self._step
+        if self._limited:
+            np.maximum(np.minimum(self.q, self._hi, out=self.q), self._lo, out=self.q)
 
     def close(self) -> None:
         pass

@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from ..resolution import NullSpace
 from ..supervisor import SlidingModeSupervisor, SupervisorParams
 from .base import ArmState, Filter
 
@@ -25,7 +26,8 @@ class SlidingModeFilter(Filter):
         scenario: the scenario (robot, constraints with their K, resolver, supervisor parameters).
         mode: "task" or "joint" (see the module docstring).
         **params: overrides of the scenario's supervisor settings (the fields of ``SupervisorParams``
-            except Ts, which is the control period): alpha, u_plus, law, alpha_ar, ...
+            except Ts, which is the control period): alpha, u_plus, law, alpha_ar, ...; ``report_bound``
+            (the per-step lower bound u^phi of (37), in the diagnostics as ``u_lower``) is off unless set.
     """
 
     name = "sliding-mode"
@@ -39,25 +41,22 @@ class SlidingModeFilter(Filter):
         bad = sorted(set(params) - set(valid))
         if bad:
             raise ValueError(f"unknown sliding-mode parameters {bad}; valid parameters are {valid}")
-        p = dataclasses.replace(sc.supervisor, **params) if params else sc.supervisor
+        params.setdefault("report_bound", False)  # the per-step estimate of (37) costs a few us when active
+        p = dataclasses.replace(sc.supervisor, **params)
         self.mode = mode
         self.names = sc.constraints.names
         self.supervisor = SlidingModeSupervisor(sc.constraints.K, self.n, p)
         self.chattering_bound = self.supervisor.chattering_bound
-        self._resolve = sc.resolver
+        self._null = NullSpace(sc.resolver)
         self._eye = np.eye(self.n)
-        self._J = None
 
     def reset(self) -> None:
         self.supervisor.reset()
 
-    def _B(self) -> np.ndarray:
-        return self._resolve(self._J).B  # eq. (6): the task's null-space projector
-
     def __call__(self, state: ArmState, qdot_cmd: np.ndarray) -> tuple[np.ndarray, float]:
         if self.mode == "task":
-            self._J = state.J
-            B = self._B
+            self._null.update(state.J)  # eq. (6): the task's null-space projector, made when needed
+            B = self._null
         else:
             B = self._eye
         qdot = self.supervisor.step(state.sigma, state.grad, state.dsdt, B, qdot_cmd)

@@ -37,6 +37,8 @@ class LowPass:
 
     def decay(self, floor: float = 0.0) -> None:
         """One sample with input 0. Once max |x| is surely below ``floor``, x is set to exactly 0."""
+        if self.peak == 0.0:
+            return
         self.x *= 1.0 - self.gain
         if self.peak == np.inf:
             self.peak = float(np.abs(self.x).max()) if self.size else abs(self.x)

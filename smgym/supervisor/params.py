@@ -30,7 +30,8 @@ class SupervisorParams:
             (default) uses each constraint's chattering bound (51), Ts alpha K u_plus.
         initial: "raise" refuses an initial state outside Phi; "reach" drives it in (footnote 4).
         initial_tol: sigma above this counts as outside at the first step (round-off on a boundary is not).
-        report_bound: estimate the lower bound u^phi of (34)/(37) every step (costs a few us when active).
+        report_bound: estimate the lower bound u^phi of (34)/(37), and the active set's smallest singular value,
+            every step (costs a few us when active).
     """
 
     Ts: float

@@ -37,7 +37,8 @@ class StepInfo:
         time_scale: factor for the reference's motion rate (f_AR, or 0 while blocked).
         blocked: None, "repeated" or "non-transversal" (Sec. 4.4).
         reaching: the state is being driven into Phi from outside (footnote 4).
-        sv_min: smallest singular value of nabla sigma^T B over the active set (inf if none active).
+        sv_min: smallest singular value of nabla sigma^T B over the active set (inf if none active; nan when
+            several are active and ``report_bound`` is off).
         u_lower: lower bound on u_plus from (37) or (34), 0 if none active, nan if not estimated.
     """
 
@@ -143,12 +144,13 @@ class SlidingModeSupervisor:
             sigma: constraint values (N,).
             grad: constraint gradients (N, n).
             dsdt: explicit time derivatives of the constraints (N,) 1/s.
-            B: null-space map (n, n) of the task (the identity for joint-space supervision), or a function
-                returning it: it is then called only in samples that need B (b_SM != 0 or a constraint active).
+            B: null-space map (n, n) of the task (the identity for joint-space supervision), or an object with
+                ``matrix()`` (B) and ``apply(v)`` (B v), such as ``smgym.resolution.NullSpace``: it is asked only
+                for what the sample needs (B b_SM while b_SM != 0, B when a constraint is active).
             qdot_cmd: commanded joint velocity J^+ p_dot_d + B b_c at full task rate (n,) rad/s.
         """
         N, n = self.N, self.n
-        lazy = callable(B)
+        lazy = not isinstance(B, np.ndarray)
         if sigma.shape != (N,) or grad.shape != (N, n) or dsdt.shape != (N,) or qdot_cmd.shape != (n,) \
                 or (not lazy and B.shape != (n, n)):
             self._shape_error(sigma, grad, dsdt, B, qdot_cmd)
@@ -158,9 +160,7 @@ class SlidingModeSupervisor:
         if self._b.peak == 0.0:  # b_SM is exactly 0: B b_SM = 0 without B
             Bb = None
         else:
-            if lazy:
-                B = self._resolve(B)
-            Bb = B @ b
+            Bb = B.apply(b) if lazy else B @ b
             qdot += Bb  # eq. (6) with b = b_c + b_SM (38), task scaled by f_AR (Sec. 4.3)
         sdot = grad @ qdot
         sdot += dsdt
@@ -178,7 +178,7 @@ class SlidingModeSupervisor:
         sv_min, u_lower = math.inf, 0.0
         stop = None
         if phi_max > 0.0:
-            if callable(B):
+            if not isinstance(B, np.ndarray):
                 B = self._resolve(B)
             idx = (phi > 0.0).nonzero()[0]
             GB = grad[idx] @ B  # nabla sigma^T B of the candidates
@@ -204,12 +204,12 @@ class SlidingModeSupervisor:
                 norm = math.sqrt(float(d @ d))
                 if norm > 0.0:
                     u = (self.u_plus / norm) * d
-                sv2 = max(_eig_min(G), 0.0)
-                sv_min = math.sqrt(sv2)  # Sec. 4.2, the active set together
                 if self._report:
+                    sv2 = max(_eig_min(G), 0.0)
+                    sv_min = math.sqrt(sv2)  # Sec. 4.2, the active set together
                     u_lower = self._lower_bound(idx, aK, G, sv2, grad, qdot, Bb, sdot, norm)
-                else:
-                    u_lower = math.nan
+                else:  # diagnostics only: an eigenvalue problem per sample is not worth it unasked
+                    sv_min = u_lower = math.nan
         repeated = self._ar.update(active, idx)  # Sec. 4.3
         if self._reaching and not idx.size:
             self._reaching = False
@@ -235,8 +235,8 @@ class SlidingModeSupervisor:
         return qdot
 
     # ------------------------------------------------------------------ pieces
-    def _resolve(self, make_B) -> np.ndarray:
-        B = make_B()
+    def _resolve(self, lazy_B) -> np.ndarray:
+        B = lazy_B.matrix()
         if B.shape != (self.n, self.n):
             raise ValueError(f"B must have shape {(self.n, self.n)}, got {B.shape}")
         return B
@@ -292,7 +292,7 @@ class SlidingModeSupervisor:
         want = {"sigma": (N,), "grad": (N, n), "dsdt": (N,), "B": (n, n), "qdot_cmd": (n,)}
         got = {"sigma": sigma, "grad": grad, "dsdt": dsdt, "B": B, "qdot_cmd": qdot_cmd}
         for name, shape in want.items():
-            if callable(got[name]):
+            if name == "B" and not isinstance(got[name], np.ndarray):
                 continue
             s = np.shape(got[name])
             if s != shape:
