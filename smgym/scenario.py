@@ -14,6 +14,7 @@ import math
 import operator
 import os
 import sys
+import tempfile
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -232,13 +233,19 @@ class Scenario:
 
         text = to_urdf(self.robot)
         digest = hashlib.sha1(text.encode()).hexdigest()[:12]
-        out = _cache_dir() / f"{self.robot.name}-{digest}.urdf"
-        if not out.is_file():
-            out.parent.mkdir(parents=True, exist_ok=True)
-            tmp = out.with_suffix(f".{os.getpid()}.tmp")
-            tmp.write_text(text)
-            tmp.replace(out)  # atomic: parallel workers never see half a file
-        return out
+        for folder in (_cache_dir(), Path(tempfile.gettempdir()) / "smgym-urdf"):
+            out = folder / f"{self.robot.name}-{digest}.urdf"
+            try:
+                if not out.is_file():
+                    out.parent.mkdir(parents=True, exist_ok=True)
+                    tmp = out.with_suffix(f".{os.getpid()}.tmp")
+                    tmp.write_text(text)
+                    tmp.replace(out)  # atomic: parallel workers never see half a file
+                return out
+            except OSError:
+                continue  # a read-only cache: try the temporary folder
+        raise ScenarioError(f"cannot write the generated URDF of {self.robot.name} ({_cache_dir()} and "
+                            f"{tempfile.gettempdir()} are not writable)")
 
     @property
     def Ts(self) -> float:
