@@ -27,6 +27,7 @@ demo: setup
 bench: setup
 	$(BIN)/python benchmarks/supervisor_speed.py
 	$(BIN)/python benchmarks/env_speed.py
+	$(BIN)/python benchmarks/backend_agreement.py
 
 lint: setup
 	$(BIN)/ruff check smgym tests benchmarks

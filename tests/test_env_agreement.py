@@ -17,34 +17,18 @@ why:
 from __future__ import annotations
 
 import gymnasium as gym
-import numpy as np
 import pytest
 
 import smgym  # noqa: F401  (registers the ids)
 from smgym import casestudy, metrics, scenario
+from smgym.envs.rollout import track
 
 
 def run_env(env_id: str, backend: str) -> dict:
     env = gym.make(env_id, backend=backend, filter="sliding-mode", frame_skip=1).unwrapped
-    env.reset(seed=0)
-    sc, point = env.scenario, env.point
-    top = np.full(env.N, -np.inf)
-    errors = []
-    while True:
-        kin = env._kin
-        p_ref, dv = env.task.reference()
-        qdot_cmd = sc.resolver(point.jacobian(kin)).pinv @ sc.controller.command(point.position(kin), p_ref, dv)
-        _, _, terminated, truncated, info = env.step(qdot_cmd / env.v_max)
-        assert info["action_clipped"] == 0
-        top = np.maximum(top, env._ev.sigma)
-        errors.append((info["t"], info["tracking_error"]))
-        if terminated or truncated:
-            break
-    e = np.array(errors)
-    late = e[e[:, 0] > 0.5, 1]
-    unsupervised = set(info["filter"]["unsupervised"])
-    return {"completed": terminated, "t": info["t"], "rms": float(np.sqrt(np.mean(late**2))), "max": float(late.max()),
-            "max_sigma": dict(zip(env.constraints.names, top)), "unsupervised": unsupervised}
+    r = track(env)
+    assert r.action_clipped == 0
+    return {"completed": r.completed, "t": r.t, "rms": r.rms, "max": r.max, "max_sigma": r.max_sigma}
 
 
 @pytest.fixture(scope="module", params=[("smgym/Planar6R-Track-v0", "paper-6r"),
