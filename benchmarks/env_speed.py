@@ -22,6 +22,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
+from smgym.control import KinematicController
 from smgym.envs import ENV_IDS
 
 OUT = Path(__file__).resolve().parent / "results" / "env_speed.md"
@@ -29,13 +30,19 @@ TARGETS = {("smgym/Iiwa-Track-v0", "pybullet", "sliding-mode"): 8000,
            ("smgym/Iiwa-Track-v0", "kinematic", "sliding-mode"): 20000}
 
 
+REACH = KinematicController(Kp_max=5.0, lambda_dot_max=1.0)  # 1/s: reach scenarios have no [controller]
+
+
 def task_action(env) -> np.ndarray:
-    """eq. (53) toward the current target, as a normalised action."""
-    kin, point = env._kin, env.point
-    target, target_vel = env.task.target()
-    kp = env.scenario.controller.Kp_max if env.scenario.controller is not None else 5.0
-    qdot = env.scenario.resolver(point.jacobian(kin)).pinv @ (target_vel + kp * (target - point.position(kin)))
-    return np.clip(qdot / env.v_max, -1.0, 1.0)
+    """eq. (53) toward the current path point (the scenario's controller) or goal, as a normalised action."""
+    kin, point, sc = env._kin, env.point, env.scenario
+    if sc.controller is not None:
+        p_ref, dv = env.task.reference()
+        pdot = sc.controller.command(point.position(kin), p_ref, dv)
+    else:
+        goal, still = env.task.target()
+        pdot = REACH.command(point.position(kin), goal, still)
+    return np.clip(sc.resolver(point.jacobian(kin)).pinv @ pdot / env.v_max, -1.0, 1.0)
 
 
 def measure(env_id: str, backend: str, filt: str, seconds: float, workload: str = "random") -> dict:

@@ -38,6 +38,14 @@ class ScenarioError(ValueError):
     """A scenario that cannot be found or is malformed."""
 
 
+class UnknownSetting(ScenarioError):
+    """An override whose key the scenario does not have; ``key`` is the key as given."""
+
+    def __init__(self, message: str, key: str):
+        super().__init__(message)
+        self.key = key
+
+
 # ---------------------------------------------------------------------------------------------- locating
 def scenario_dirs() -> list[Path]:
     """Where scenario names are looked up: $SMGYM_SCENARIOS, the installed data, the source tree."""
@@ -439,9 +447,8 @@ def _limits(r: _Reader, robot: SerialChain) -> SerialChain:
         new[key] = v
     if not new:
         return robot
-    limits = JointLimits(lim.lower, lim.upper, new.get("velocity", lim.velocity), new.get("effort", lim.effort))
-    return SerialChain(robot.fixed, robot.axes, robot.points, base=robot.base, tool=robot.tool,
-                       joint_names=robot.joint_names, limits=limits, name=robot.name)
+    return robot.with_limits(JointLimits(lim.lower, lim.upper, new.get("velocity", lim.velocity),
+                                         new.get("effort", lim.effort)))
 
 
 def _env(r: _Reader) -> EnvSpec:
@@ -450,8 +457,10 @@ def _env(r: _Reader) -> EnvSpec:
         raise r.err("frame_skip", f"must be a positive integer, got {fs}")
     noise = r.num("q0_noise", 0.0)
     tol = r.num("success_tolerance", 0.02)
-    if noise < 0 or tol <= 0:
-        raise r.err("q0_noise" if noise < 0 else "success_tolerance", f"bad value {noise if noise < 0 else tol}")
+    if noise < 0:
+        raise r.err("q0_noise", f"must be >= 0, got {noise}")
+    if tol <= 0:
+        raise r.err("success_tolerance", f"must be > 0, got {tol}")
     r.done()
     return EnvSpec(int(fs), noise, tol)
 
@@ -459,8 +468,10 @@ def _env(r: _Reader) -> EnvSpec:
 def _goal(r: _Reader, n: int) -> GoalSpec:
     margin = r.num("margin", 0.05)
     tries = r.num("max_tries", 10000)
-    if margin < 0 or tries < 1:
-        raise r.err("margin" if margin < 0 else "max_tries", "must be >= 0 (margin) and >= 1 (max_tries)")
+    if margin < 0:
+        raise r.err("margin", f"must be >= 0, got {margin}")
+    if tries < 1 or tries != int(tries):
+        raise r.err("max_tries", f"must be a positive integer, got {tries}")
     g = GoalSpec(margin, r.vec("lower", n, default=None), r.vec("upper", n, default=None), int(tries))
     r.done()
     return g
@@ -571,14 +582,14 @@ def apply_overrides(raw: dict, overrides: Mapping[str, object] | Iterable[str], 
             if part not in node and dotted in _ALIASES.values():
                 node[part] = {}  # a known setting in a table the file leaves out
             if part not in node or not isinstance(node[part], (dict, list)):
-                raise ScenarioError(f"{file}: --set {key}: unknown section {'.'.join(parts[:i + 1])!r}; "
-                                    f"valid keys are {_valid_keys(raw)}")
+                raise UnknownSetting(f"{file}: --set {key}: unknown section {'.'.join(parts[:i + 1])!r}; "
+                                     f"valid keys are {_valid_keys(raw)}", key)
             node = node[part]
         leaf = parts[-1]
         if isinstance(node, list):
             raise ScenarioError(f"{file}: --set {key}: give a key inside the list entry")
         if leaf not in node and dotted not in _ALIASES.values():
-            raise ScenarioError(f"{file}: --set {key}: unknown key; valid keys are {_valid_keys(raw)}")
+            raise UnknownSetting(f"{file}: --set {key}: unknown key; valid keys are {_valid_keys(raw)}", key)
         node[leaf] = value
     return out
 

@@ -71,11 +71,14 @@ def test_same_seed_same_trajectory_bit_for_bit(env_id, backend):
     first = _rollout(env, seed=3, steps=30)
     _rollout(env, seed=99, steps=10)  # another episode in between
     again = _rollout(env, seed=3, steps=30)
-    fresh = _rollout(gym.make(env_id, backend=backend, filter="sliding-mode"), seed=3, steps=30)
+    second = gym.make(env_id, backend=backend, filter="sliding-mode")
+    fresh = _rollout(second, seed=3, steps=30)
     assert first.tobytes() == again.tobytes()
     assert first.tobytes() == fresh.tobytes()
     other = _rollout(env, seed=3, steps=30, action_seed=2)
     assert other.tobytes() != first.tobytes()  # the comparison can fail
+    env.close()
+    second.close()
 
 
 def test_reach_goals_depend_on_the_seed_and_lie_inside_the_constraints():
@@ -193,6 +196,19 @@ def test_dead_pybullet_client_is_a_clear_error():
     p.disconnect(env.unwrapped.backend.client)
     with pytest.raises(RuntimeError, match="not connected"):
         env.step(np.zeros(6))
+    env.close()  # closing an environment whose client died is fine
+
+
+def test_failed_construction_leaks_no_pybullet_client():
+    import pybullet as p
+
+    before = p.connect(p.DIRECT)
+    p.disconnect(before)
+    with pytest.raises(ValueError, match="valid filters"):
+        gym.make("smgym/Planar6R-Reach-v0", filter="bogus")
+    after = p.connect(p.DIRECT)  # PyBullet hands out the lowest free id: the same one if nothing leaked
+    p.disconnect(after)
+    assert after == before
 
 
 def test_scenario_overrides_reach_the_environment():

@@ -70,27 +70,37 @@ def test_the_time_scale_slows_the_reference(time_scale):
     np.testing.assert_allclose(target_vel, dv * env.task.lambda_dot * time_scale)
 
 
-def test_sliding_mode_filter_keeps_the_iiwa_sphere_under_random_actions():
-    """A first adversarial check (the full set is the safety-filter issue's): random actions for 10,000 control
-    periods; without the filter the keep-out sphere or a plane is violated, with it every supervised constraint
-    stays within the chattering bound the filter states, or the filter reports blocking."""
+def test_sliding_mode_filter_keeps_the_iiwa_constraints_under_random_actions():
+    """A first adversarial check (the full set is the safety-filter issue's): a new random action every 20 control
+    periods for 10,000 periods, checked at every period. With the filter every supervised constraint stays within
+    the chattering bound the filter states, except at periods where the filter reports blocking; without it the
+    same actions violate a constraint by more than 10 bounds."""
     worst = {}
     for filt in ("none", "sliding-mode"):
-        env = gym.make("smgym/Iiwa-Track-v0", backend="kinematic", filter=filt).unwrapped
+        env = gym.make("smgym/Iiwa-Track-v0", backend="kinematic", filter=filt, frame_skip=1).unwrapped
         env.reset(seed=0)
         rng = np.random.default_rng(0)
-        top, blocked, periods = np.full(env.N, -np.inf), False, 0
-        while periods < 10_000:
-            _, _, terminated, truncated, info = env.step(rng.uniform(-1, 1, env.n))
-            periods += env.frame_skip
-            top = np.maximum(top, np.array(list(info["sigma"].values())))
-            blocked |= info["filter"].get("blocked") is not None
+        bound = env.filter.chattering_bound if filt == "sliding-mode" else None
+        top = np.full(env.N, -np.inf)
+        over = np.full(env.N, -np.inf)  # sigma - bound at periods without blocking
+        unsupervised = set()
+        for period in range(10_000):
+            if period % 20 == 0:
+                action = rng.uniform(-1, 1, env.n)
+            _, _, terminated, truncated, info = env.step(action)
+            top = np.maximum(top, env._ev.sigma)
+            if bound is not None:
+                unsupervised.update(info["filter"]["unsupervised"])
+                if info["filter"]["blocked"] is None:
+                    over = np.maximum(over, env._ev.sigma - bound)
             if terminated or truncated:
                 env.reset()
-        worst[filt] = (top, env.filter.chattering_bound, blocked)
-    top, bound, blocked = worst["sliding-mode"]
-    assert np.all(top <= bound) or blocked, dict(zip(env.constraints.names, top - bound))
-    assert worst["none"][0].max() > 10 * bound.max()  # the same actions without the filter do violate
+        worst[filt] = top
+    # the flange rows fail transversality (the null space cannot move the task point); the filter says so
+    assert unsupervised == {"floor_flange", "ceil_flange", "left_flange", "right_flange", "front_flange"} & unsupervised
+    supervised = [i for i, name in enumerate(env.constraints.names) if name not in unsupervised]
+    assert len(supervised) >= 20 and over[supervised].max() <= 0.0, dict(zip(env.constraints.names, over))
+    assert worst["none"].max() > 10 * bound.max()  # the same actions without the filter do violate
 
 
 def test_make_filter_errors_list_the_valid_choices():

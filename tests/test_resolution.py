@@ -305,3 +305,15 @@ def test_null_space_of_a_weighted_resolver_is_the_resolvers():
     J = rng.normal(size=(2, 5))
     ns.update(J)
     np.testing.assert_allclose(ns.matrix(), resolver(J).B, atol=1e-14)
+
+
+def test_null_space_follows_a_coarse_rcond():
+    from smgym.resolution import NullSpace
+
+    resolver = Resolver(6, rcond=1e-2)  # s_min / s_max = 7e-4 < rcond: rank 1 for the resolver
+    J = np.zeros((2, 6))
+    J[0, 0], J[1, 0], J[1, 1] = 1.0, 1.0, 1e-3
+    ns = NullSpace(resolver)
+    ns.update(J)
+    assert resolver(J).rank == 1
+    np.testing.assert_allclose(ns.matrix(), resolver(J).B, atol=1e-12)

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..robots.chain import KinState, SerialChain
+from ..robots.chain import SerialChain
 from .base import Constraint
 from .motion import Motion
 
@@ -32,7 +32,3 @@ class PointConstraint(Constraint):
     def bind(self, robot: SerialChain) -> None:
         super().bind(robot)
         self._idx = np.array([robot.point_index(p) for p in self.points], dtype=int)
-
-    def gather(self, kin: KinState) -> tuple[np.ndarray, np.ndarray]:
-        """Positions (k, 3) and Jacobians (k, 3, n) of this constraint's points."""
-        return kin.points[self._idx], kin.jacobians[self._idx]

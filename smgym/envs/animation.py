@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 import pybullet as p
 
-from .viewer import build_scene, connect_arm
+from .backends import connect_arm
+from .viewer import build_scene
 
 
 def frames(trace, *, fps: float = 20.0, width: int = 400, height: int = 300) -> list[np.ndarray]:

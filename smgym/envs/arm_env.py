@@ -73,13 +73,10 @@ class ArmEnv(gym.Env):
             overrides["control_dt"] = control_dt
         try:
             sc = scenario_mod.load(scenario, overrides)
-        except scenario_mod.ScenarioError as e:
-            bad = sorted(k for k in overrides if f"--set {k}:" in str(e))
-            if bad and ("unknown key" in str(e) or "unknown section" in str(e)):
-                raise TypeError(f"unknown keyword argument {bad[0]!r}; valid keyword arguments are the "
-                                f"environment's {list(_ENV_KWARGS)} and the scenario settings "
-                                f"{scenario_mod.settings(scenario)}") from None
-            raise
+        except scenario_mod.UnknownSetting as e:
+            valid = scenario_mod.settings(scenario)
+            raise TypeError(f"unknown keyword argument {e.key!r}; valid keyword arguments are the environment's "
+                            f"{list(_ENV_KWARGS)} and the scenario settings {valid}") from None
         if backend not in BACKENDS:
             raise ValueError(f"unknown backend {backend!r}; valid backends are {list(BACKENDS)}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -103,13 +100,12 @@ class ArmEnv(gym.Env):
             raise ValueError(f"scenario {sc.name}: joint speed limits {lim.velocity.tolist()} must be finite "
                              "(set [robot] velocity)")
         self.v_max = lim.velocity.astype(float)
-        self.backend_name = backend
+        self.filter: Filter = make_filter(filter, sc)  # before the backend: a bad filter leaks no client
         gui = render_mode == "human"
         if backend == "pybullet":
             self.backend = PyBulletBackend(sc, self.dt, gui=gui)
         else:
             self.backend = KinematicBackend(n, self.dt, lim.lower, lim.upper)
-        self.filter: Filter = make_filter(filter, sc)
 
         self.action_space = gym.spaces.Box(-1.0, 1.0, (n,), np.float32)
         self._build_observation_space()
@@ -121,9 +117,12 @@ class ArmEnv(gym.Env):
         self._state = ArmState(None, None, 0.0, None, None, None, None, None)
         self._step = 0
         self._kin = self._ev = None
-        self.reset_count = 0
         if self.render_mode is not None:
-            self._renderer = self._make_renderer()
+            try:
+                self._renderer = self._make_renderer()
+            except BaseException:
+                self.backend.close()
+                raise
 
     # ------------------------------------------------------------------ spaces
     def _build_observation_space(self) -> None:
@@ -165,7 +164,8 @@ class ArmEnv(gym.Env):
 
     # ------------------------------------------------------------------ filter slot
     def set_filter(self, filter: str | Filter | None, **params: Any) -> Filter:
-        """Install a filter in the control loop ("sliding-mode", "none", or a Filter); takes effect at reset."""
+        """Install a filter in the control loop ("sliding-mode", "none", or a Filter), from the next control
+        period on. A filter made by name starts from its initial state; ``reset`` resets any filter."""
         self.filter = make_filter(filter, self.scenario, **params)
         return self.filter
 
@@ -184,9 +184,7 @@ class ArmEnv(gym.Env):
         self.backend.reset(q0)
         self.filter.reset()
         self._step = 0
-        self._time_scale = 1.0
         self._action_clipped_total = 0
-        self.reset_count += 1
         self._evaluate()
         sigma = self._ev.sigma
         info = self._info(cost=self._violation_sum(sigma), max_violation=max(0.0, float(sigma.max(initial=0.0))),
@@ -233,10 +231,10 @@ class ArmEnv(gym.Env):
         step, max_steps, frame_skip = self._step, self.max_steps, self.frame_skip
         cost = worst = 0.0
         speed_clipped = filter_ns = k = 0
-        scale = self._time_scale
+        q, qd = read()
         while k < frame_skip:
             k += 1
-            st.q, st.qdot = read()
+            st.q, st.qdot = q, qd
             st.t, st.kin, st.J, st.sigma, st.grad, st.dsdt = step * dt, kin, jac(kin), ev.sigma, ev.grad, ev.dsdt
             t0 = perf()
             qdot, scale = filt(st, qdot_cmd)
@@ -249,7 +247,8 @@ class ArmEnv(gym.Env):
             apply(qdot)
             advance(scale, dt)
             step += 1
-            kin = robot.forward(read()[0])
+            q, qd = read()
+            kin = robot.forward(q)
             ev = evaluate(kin, step * dt)
             top = ev.sigma.max()
             if top > 0.0:
@@ -258,7 +257,7 @@ class ArmEnv(gym.Env):
                     worst = top
             if task.done or step >= max_steps:
                 break
-        self._kin, self._ev, self._step, self._time_scale = kin, ev, step, scale
+        self._kin, self._ev, self._step = kin, ev, step
         return cost, float(worst), speed_clipped, filter_ns, k
 
     @staticmethod
@@ -275,7 +274,7 @@ class ArmEnv(gym.Env):
 
     def _evaluate(self) -> None:
         q, _ = self.backend.read()
-        self._kin = self.robot.forward(q.copy())
+        self._kin = self.robot.forward(q)
         self._ev = self.constraints.evaluate(self._kin, self._step * self.dt)
 
     def _info(self, *, cost, max_violation, clipped, speed_clipped, filter_ns, steps, error=None) -> dict:
@@ -292,7 +291,7 @@ class ArmEnv(gym.Env):
             "sigma": dict(zip(self.constraints.names, sigma.tolist())),
             "max_violation": float(max_violation),
             "tracking_error": error,
-            "f_ar": float(self._time_scale),
+            "f_ar": float(self.task.scale),
             "filter": diag,
             "action_clipped": clipped,
             "action_clipped_total": self._action_clipped_total,

@@ -1,8 +1,7 @@
 """Backends: what moves the arm for one control period. ``kinematic`` (Assumption 1) or ``pybullet``.
 
 Both take the joint velocity to apply (n,) rad/s and advance one control period ``dt`` (s). ``read`` returns
-the joint positions (n,) rad and velocities (n,) rad/s; the arrays are the backend's own and change at the
-next ``apply`` (copy them to keep them).
+fresh arrays of the joint positions (n,) rad and velocities (n,) rad/s.
 """
 
 from __future__ import annotations
@@ -30,6 +29,22 @@ def connect(gui: bool) -> int:
     return client
 
 
+def connect_arm(scenario, gui: bool = False):
+    """A new PyBullet client holding ``scenario``'s arm: (client id, BulletArm). The client is closed again if
+    loading the arm fails."""
+    import pybullet as p
+
+    from .bullet_arm import BulletArm
+
+    client = connect(gui)
+    try:
+        return client, BulletArm(client, scenario.urdf_path(), scenario.robot, fixed_joints=scenario.fixed_joints)
+    except BaseException:
+        if p.isConnected(client):
+            p.disconnect(client)
+        raise
+
+
 class KinematicBackend:
     """Assumption 1 of the paper, q_dot = q_dot_d, integrated by Euler: q <- q + dt q_dot (exact, fast).
 
@@ -55,7 +70,7 @@ class KinematicBackend:
         self.qdot[:] = 0.0 if qdot is None else qdot
 
     def read(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.q, self.qdot
+        return self.q.copy(), self.qdot.copy()
 
     def apply(self, qdot: np.ndarray) -> None:
         self.qdot[:] = qdot
@@ -80,19 +95,16 @@ class PyBulletBackend:
     def __init__(self, scenario, dt: float, *, gui: bool = False):
         import pybullet as p
 
-        from .bullet_arm import BulletArm
-
         self._p = p
         self.dt = float(dt)
         self.n = scenario.robot.n
-        self.client = connect(gui)
+        self.client, self.arm = connect_arm(scenario, gui)
         cid = self.client
         p.setTimeStep(self.dt, physicsClientId=cid)
         p.setPhysicsEngineParameter(numSubSteps=0, deterministicOverlappingPairs=1, physicsClientId=cid)
         p.setGravity(0.0, 0.0, -9.81, physicsClientId=cid)
         if gui:
             p.configureDebugVisualizer(p.COV_ENABLE_GUI, 0, physicsClientId=cid)
-        self.arm = BulletArm(cid, scenario.urdf_path(), scenario.robot, fixed_joints=scenario.fixed_joints)
         self._step_sim = p.stepSimulation
         self._kw = {"physicsClientId": cid}
 

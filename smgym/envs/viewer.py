@@ -13,8 +13,7 @@ import time
 import numpy as np
 import pybullet as p
 
-from .backends import connect
-from .bullet_arm import BulletArm
+from .backends import connect_arm
 from .render import Camera, SceneDrawing, path_polyline
 
 
@@ -48,12 +47,6 @@ def build_scene(client: int, scenario, *, width: int = 480, height: int = 360) -
     default = Camera.default_for(pts, width=width, height=height)
     camera = Camera.from_config(sc.render, base=default) if sc.render else default
     return drawing, camera
-
-
-def connect_arm(scenario, gui: bool = False) -> tuple[int, BulletArm]:
-    """A new PyBullet client holding ``scenario``'s arm (for drawing; nothing is simulated in it)."""
-    client = connect(gui)
-    return client, BulletArm(client, scenario.urdf_path(), scenario.robot, fixed_joints=scenario.fixed_joints)
 
 
 class Viewer:

@@ -14,8 +14,9 @@ import numpy as np
 from .svd import Resolver
 
 
-def _inverse(G: list[list[float]]) -> list[list[float]] | None:
-    """Inverse of a symmetric positive definite m x m matrix (m <= 3), or None when it is near singular."""
+def _inverse(G: list[list[float]], cond: float) -> list[list[float]] | None:
+    """Inverse of a symmetric positive definite m x m matrix (m <= 3), or None when lambda_min / lambda_max
+    may be below ``cond`` (then the SVD decides)."""
     m = len(G)
     if m == 1:
         return [[1.0 / G[0][0]]] if G[0][0] > 0.0 else None
@@ -23,7 +24,7 @@ def _inverse(G: list[list[float]]) -> list[list[float]] | None:
         (a, b), (_, d) = G
         det = a * d - b * b
         tr = a + d
-        if det <= _COND * tr * tr:
+        if det <= cond * tr * tr:
             return None
         return [[d / det, -b / det], [-b / det, a / det]]
     (a, b, c), (_, e, f), (_, _, i) = G
@@ -31,14 +32,14 @@ def _inverse(G: list[list[float]]) -> list[list[float]] | None:
     det = a * A + b * B_ + c * C
     tr = a + e + i
     # lambda_min >= det / lambda_max^2 and lambda_max <= trace: det > cond * trace^3 means
-    # lambda_min / lambda_max > cond, i.e. s_min / s_max > rcond (for cond = rcond^2)
-    if det <= _COND * tr * tr * tr:
+    # lambda_min / lambda_max > cond, i.e. s_min / s_max > sqrt(cond) >= the resolver's rcond
+    if det <= cond * tr * tr * tr:
         return None
     E, F, I_ = a * i - c * c, b * c - a * f, a * e - b * b
     return [[A / det, B_ / det, C / det], [B_ / det, E / det, F / det], [C / det, F / det, I_ / det]]
 
 
-_COND = 1e-8  # (s_min / s_max)^2 below which the SVD decides the rank: well above the resolver's rcond^2
+_COND = 1e-8  # (s_min / s_max)^2 below which the SVD decides the rank (at least the resolver's rcond^2)
 
 
 class NullSpace:
@@ -49,6 +50,7 @@ class NullSpace:
         self.resolver = resolver
         self.n = resolver.n
         self._fast = resolver.Wp is None and resolver.Wq_inv is None
+        self._cond = max(_COND, resolver.rcond**2)
         self._eye = np.eye(self.n)
         self._J = None
         self._B = None
@@ -65,7 +67,7 @@ class NullSpace:
             if not self._fast or J.shape[0] > 3:
                 self._Ginv = False
             else:
-                inv = _inverse(np.dot(J, J.T).tolist())
+                inv = _inverse(np.dot(J, J.T).tolist(), self._cond)
                 self._Ginv = False if inv is None else np.array(inv)
         return None if self._Ginv is False else self._Ginv
 

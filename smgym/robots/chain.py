@@ -275,16 +275,17 @@ class SerialChain:
 
     def with_points(self, points: Sequence[Point]) -> SerialChain:
         """The same chain with other characteristic points."""
-        return SerialChain(
-            self.fixed,
-            self.axes,
-            points,
-            base=self.base,
-            tool=self.tool,
-            joint_names=self.joint_names,
-            limits=self.limits,
-            name=self.name,
-        )
+        return self._replace(points=points)
+
+    def with_limits(self, limits: JointLimits) -> SerialChain:
+        """The same chain with other joint limits."""
+        return self._replace(limits=limits)
+
+    def _replace(self, **changes) -> SerialChain:
+        args = {"points": self.points, "base": self.base, "tool": self.tool, "joint_names": self.joint_names,
+                "limits": self.limits, "name": self.name, **changes}
+        points = args.pop("points")
+        return SerialChain(self.fixed, self.axes, points, **args)
 
     def link_frames(self, kin: KinState) -> np.ndarray:
         """The builder's own link frames 1..n (n, 4, 4) (undo the z-axis alignment of ``forward``)."""
