@@ -58,3 +58,16 @@ def test_list_and_console_script(capsys):
     proc = subprocess.run([sys.executable, "-m", "smgym.cli", "run", "paper-6r", "--filter", "none"],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0 and "filter=none" in proc.stdout
+
+
+def test_run_writes_a_gif_of_the_case_study(tmp_path):
+    import imageio.v3 as iio
+    import numpy as np
+
+    out = tmp_path / "puma.gif"
+    assert main(["run", "paper-puma560", "--gif", str(out), "--fps", "2"]) == 0
+    frames = iio.imread(out, index=None)
+    assert frames.shape[0] == 9  # 4.457 s at 2 frames per simulated second: t = 0, 0.5, ..., 4.0
+    assert frames.shape[1:3] == (300, 400)
+    assert np.abs(frames[0].astype(int) - frames[-1].astype(int)).max() > 50  # the arm moved
+    assert iio.immeta(out)["duration"] == 500  # ms per frame: real time

@@ -316,3 +316,24 @@ def test_path_polyline_samples_the_whole_path():
     assert pts.shape == (200, 3) and np.allclose(pts[-1], helix(helix.lambda_end)[0])
     with pytest.raises(ValueError, match="count"):
         path_polyline(helix, 1)
+
+
+def test_planar_scenes_draw_lines_as_flat_strips(client):
+    from smgym.robots import planar
+
+    robot = planar(3, 0.5)
+    lines = ConstraintSet(robot, [HalfSpace(["p3"], (0.0, -1.0, 0.0), 0.1, names=["floor"]),
+                                  HalfSpace(["p3"], (1.0, 0.0, 0.0), 1.2, names=["wall"])])
+    for flat in (True, False):
+        drawing = SceneDrawing(client, lines, extent=2.0, planar=flat)
+        boxes = []  # world-axis sizes of the boxes (visual-only bodies have no AABB)
+        for b in drawing.constraint_bodies:
+            half = np.asarray(p.getVisualShapeData(b, physicsClientId=client)[0][3])
+            R = np.asarray(p.getMatrixFromQuaternion(p.getBasePositionAndOrientation(b, physicsClientId=client)[1]))
+            boxes.append(2 * np.abs(R.reshape(3, 3)) @ half)
+        heights = [box[2] for box in boxes]
+        if flat:  # thin in z, long along its line (x for y = -0.1, y for x = 1.2)
+            assert max(heights) < 0.1 and boxes[0][0] > 3.9 and boxes[1][1] > 3.9
+        else:  # walls rising 2 m on either side of z = 0
+            assert min(heights) > 3.9
+        drawing.remove()

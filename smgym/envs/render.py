@@ -354,6 +354,8 @@ class SceneDrawing:
         alpha: opacity of the constraint shapes in (0, 1] (blended by ``Camera.capture(client, drawing)``).
         disc_height: thickness (m) of the disc drawn for a circle (a sphere row with an axis).
         plane_thickness: thickness (m) of a plane's box; default 0.004 * extent.
+        planar: the scene is a planar arm in z = 0 seen from above: a plane with a horizontal normal (a line of
+            the arm's plane) is drawn as a flat strip along that line, not as a wall rising towards the camera.
         path_radius, goal_radius: radii (m) of the path and goal marker; default 0.006 and 0.03 * extent.
 
     Attributes:
@@ -376,6 +378,7 @@ class SceneDrawing:
         alpha: float = 0.25,
         disc_height: float = 0.02,
         plane_thickness: float | None = None,
+        planar: bool = False,
         path_radius: float | None = None,
         goal_radius: float | None = None,
     ):
@@ -389,6 +392,7 @@ class SceneDrawing:
         if self.alpha > 1.0:
             raise ValueError(f"drawing alpha must be in (0, 1], got {alpha!r}")
         self.disc_height = positive("drawing disc_height", disc_height)
+        self.planar = bool(planar)
         self.plane_thickness = positive("drawing plane_thickness",
                                         0.004 * self.extent if plane_thickness is None else plane_thickness)
         path_radius = positive("drawing path_radius", 0.006 * self.extent if path_radius is None else path_radius)
@@ -441,11 +445,17 @@ class SceneDrawing:
 
     def _planes(self, hs: HalfSpace) -> None:
         box = {"shapeType": p.GEOM_BOX, "halfExtents": [self.extent, self.extent, self.plane_thickness / 2.0]}
+        strip = {"shapeType": p.GEOM_BOX, "halfExtents": [self.extent, 2.5 * self.plane_thickness, self.disc_height]}
         for i, (n, c) in enumerate(zip(hs.normal, hs.offset)):
             motion = _motion_row(hs.motion, i)
             key = ("plane", *_key(n, c), *(_key(*motion) if motion else ()))
             origin = self.center - (float(n @ self.center) - c) * n  # projection of center onto n^T x = c
-            self._add(key, box, PLANE_RGB, origin, _quat_z_to(n), normal=n, motion=motion)
+            if self.planar and abs(n[2]) < 1e-9:  # a line of the plane z = 0: a strip along it (x along n x z)
+                yaw = math.atan2(-n[0], n[1])
+                self._add(key, strip, PLANE_RGB, origin, (0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)), normal=n,
+                          motion=motion)
+            else:
+                self._add(key, box, PLANE_RGB, origin, _quat_z_to(n), normal=n, motion=motion)
 
     def _spheres(self, sp: Sphere) -> None:
         for i in range(len(sp)):

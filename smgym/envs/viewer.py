@@ -42,8 +42,9 @@ def build_scene(client: int, scenario, *, width: int = 480, height: int = 360) -
     pts = np.concatenate(look)
     base = robot.base[:3, 3]
     reach = float(np.linalg.norm(pts - base, axis=1).max())
+    planar = 2 not in sc.task.axes and bool(np.all(np.abs(pts[:, 2] - base[2]) < 1e-9))
     drawing = SceneDrawing(client, sc.constraints, extent=1.2 * reach, center=base, path_points=path_points,
-                           goal=sc.goal is not None)
+                           goal=sc.goal is not None, planar=planar)
     default = Camera.default_for(pts, width=width, height=height)
     camera = Camera.from_config(sc.render, base=default) if sc.render else default
     return drawing, camera
