@@ -113,6 +113,7 @@ class ArmEnv(gym.Env):
         self._width, self._height = int(width), int(height)
         self._action = np.zeros(n)
         self._applied = np.empty(n)
+        self.last_qdot = np.zeros(n)
         self._neg_vmax = -self.v_max
         self._state = ArmState(None, None, 0.0, None, None, None, None, None)
         self._step = 0
@@ -258,6 +259,7 @@ class ArmEnv(gym.Env):
             if task.done or step >= max_steps:
                 break
         self._kin, self._ev, self._step = kin, ev, step
+        self.last_qdot = qdot.copy()  # the velocity applied in the last period (rad/s)
         return cost, float(worst), speed_clipped, filter_ns, k
 
     @staticmethod

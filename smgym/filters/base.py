@@ -48,6 +48,7 @@ class Filter:
         name: the filter's registry name.
         n: number of joints; N: number of constraints.
         chattering_bound: the largest sigma (N,) the filter promises to keep (inf where it promises nothing).
+        interventions: calls so far whose returned velocity or time-scale differed from the command's.
     """
 
     name = "filter"
@@ -55,6 +56,7 @@ class Filter:
     def __init__(self, n: int, N: int):
         self.n, self.N = int(n), int(N)
         self.chattering_bound = np.full(self.N, np.inf)
+        self.interventions = 0
 
     def reset(self) -> None:
         """Back to the initial state (called by the environment's reset)."""

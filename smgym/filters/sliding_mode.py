@@ -59,8 +59,11 @@ class SlidingModeFilter(Filter):
             B = self._null
         else:
             B = self._eye
-        qdot = self.supervisor.step(state.sigma, state.grad, state.dsdt, B, qdot_cmd)
-        return qdot, self.supervisor.time_scale
+        sup = self.supervisor
+        qdot = sup.step(state.sigma, state.grad, state.dsdt, B, qdot_cmd)
+        if sup.time_scale != 1.0 or sup._b.peak != 0.0:  # else q_dot = 1 * q_dot_cmd + B 0, the command itself
+            self.interventions += 1
+        return qdot, sup.time_scale
 
     def diagnostics(self) -> dict:
         sup = self.supervisor

@@ -1,0 +1,104 @@
+"""The SafetyFilter wrapper: it installs a filter in the control loop and reports what the filter did."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import smgym  # noqa: F401
+from smgym.filters import ArmState, Filter
+from smgym.wrappers import SafetyFilter
+
+
+class Counting(Filter):
+    name = "counting"
+
+    def __init__(self, n, N):
+        super().__init__(n, N)
+        self.calls = 0
+
+    def __call__(self, state: ArmState, qdot_cmd):
+        self.calls += 1
+        return 0.5 * qdot_cmd, 1.0
+
+
+def test_the_filter_runs_at_the_control_rate_and_reports_what_it_did():
+    env = gym.make("smgym/Iiwa-Track-v0", backend="kinematic", frame_skip=20)
+    f = Counting(7, env.unwrapped.N)
+    env = SafetyFilter(env, filter=f)
+    env.reset(seed=0)
+    a = np.full(7, 0.4)
+    _, _, _, _, info = env.step(a)
+    assert f.calls == 20
+    np.testing.assert_allclose(info["filter"]["nominal"], a * env.unwrapped.v_max)
+    np.testing.assert_allclose(info["filter"]["applied"], 0.5 * a * env.unwrapped.v_max)
+    assert info["filter"]["us_per_step"] > 0
+
+
+def test_sliding_mode_reports_interventions_only_when_it_changes_the_command():
+    env = SafetyFilter(gym.make("smgym/Iiwa-Track-v0", backend="kinematic"))
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.zeros(7))  # at rest inside every constraint: nothing to do
+    assert info["filter"]["intervened"] == 0
+    np.testing.assert_array_equal(info["filter"]["applied"], info["filter"]["nominal"])
+    rng = np.random.default_rng(0)
+    seen = 0
+    for _ in range(100):
+        _, _, terminated, truncated, info = env.step(rng.uniform(-1, 1, 7))
+        if info["filter"]["intervened"]:
+            seen += 1
+            assert not np.array_equal(info["filter"]["applied"], info["filter"]["nominal"]) or info["f_ar"] < 1
+        if terminated or truncated:
+            env.reset()
+    assert seen > 0
+
+
+def test_joint_mode_keeps_a_reach_arm_inside_under_random_actions():
+    env = SafetyFilter(gym.make("smgym/Planar6R-Reach-v0", backend="kinematic", frame_skip=1), mode="joint")
+    raw = gym.make("smgym/Planar6R-Reach-v0", backend="kinematic", frame_skip=1).unwrapped
+    bound = env.filter.chattering_bound
+    worst = {"filtered": -np.inf, "raw": -np.inf}
+    for name, e in (("filtered", env), ("raw", raw)):
+        e.reset(seed=0)
+        rng = np.random.default_rng(0)
+        for period in range(5_000):
+            if period % 20 == 0:
+                action = rng.uniform(-1, 1, 6)
+            _, _, terminated, truncated, info = e.step(action)
+            sigma = np.array(list(info["sigma"].values()))
+            if name == "filtered" and info["filter"]["blocked"] is None:
+                worst[name] = max(worst[name], float((sigma - bound).max()))
+            elif name == "raw":
+                worst[name] = max(worst[name], float(sigma.max()))
+            if terminated or truncated:
+                e.reset()
+    assert worst["filtered"] <= 0.0
+    assert worst["raw"] > 10 * bound.max()
+
+
+def test_composes_with_gymnasium_wrappers_and_vector_envs():
+    env = gym.wrappers.RecordEpisodeStatistics(gym.wrappers.TimeLimit(
+        SafetyFilter(gym.make("smgym/Planar6R-Reach-v0", backend="kinematic")), max_episode_steps=5))
+    env.reset(seed=0)
+    for _ in range(5):
+        _, _, terminated, truncated, info = env.step(env.action_space.sample())
+    assert truncated and "episode" in info and "filter" in info
+    envs = gym.make_vec("smgym/Planar6R-Reach-v0", num_envs=2, vectorization_mode="sync", backend="kinematic",
+                        wrappers=[SafetyFilter])
+    envs.reset(seed=0)
+    _, _, _, _, info = envs.step(envs.action_space.sample())
+    assert info["cost"].shape == (2,) and info["filter"]["intervened"].shape == (2,)
+    envs.close()
+
+
+def test_bad_input():
+    with pytest.raises(TypeError, match="needs an smgym environment"):
+        SafetyFilter(gym.make("CartPole-v1"))
+    env = gym.make("smgym/Planar6R-Reach-v0", backend="kinematic")
+    with pytest.raises(ValueError, match=r"valid filters are"):
+        SafetyFilter(env, filter="magic")
+    with pytest.raises(ValueError, match="valid parameters are"):
+        SafetyFilter(env, gain=2.0)
+    with pytest.raises(ValueError, match=r"valid modes are \['task', 'joint'\]"):
+        SafetyFilter(env, mode="both")
