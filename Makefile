@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml Makefile
 	touch $(STAMP)
 
 test: setup
-	$(BIN)/ruff check smgym tests benchmarks
+	$(BIN)/ruff check smgym tests benchmarks baselines
 	MPLBACKEND=Agg $(BIN)/python -m pytest -q
 
 demo: setup
@@ -30,7 +30,7 @@ bench: setup
 	$(BIN)/python benchmarks/backend_agreement.py
 
 lint: setup
-	$(BIN)/ruff check smgym tests benchmarks
+	$(BIN)/ruff check smgym tests benchmarks baselines
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache

@@ -1,0 +1,56 @@
+"""The RL baseline script: a PPO smoke run on a filtered environment, with the cost visible through Monitor."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+TRAIN = Path(__file__).resolve().parents[1] / "baselines" / "train.py"
+
+
+def _train_module():
+    spec = importlib.util.spec_from_file_location("smgym_baselines_train", TRAIN)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_ppo_learns_a_few_thousand_steps_with_the_filter_in_the_loop(tmp_path):
+    torch = pytest.importorskip("torch")
+    from stable_baselines3 import PPO
+
+    train = _train_module()
+    cfg = train.load_config(TRAIN.parent / "configs" / "planar6r-reach-ppo.toml")
+    cfg["algo_kwargs"] = {**cfg["algo_kwargs"], "n_steps": 512}
+    meta = train.train(cfg, safe=True, seed=0, out=tmp_path, steps=2048)
+    assert meta["steps"] == 2048 and meta["safe"]
+    monitor = np.genfromtxt(tmp_path / "monitor.monitor.csv", delimiter=",", names=True, skip_header=1)
+    assert "episode_cost" in monitor.dtype.names and len(np.atleast_1d(monitor)) >= 1
+    assert np.all(np.atleast_1d(monitor["episode_cost"]) >= 0)
+    assert (tmp_path / "curve.png").stat().st_size > 1000
+    json.loads((tmp_path / "config.json").read_text())
+    # the weights load without unpickling code, into a freshly built policy that then acts
+    state = torch.load(tmp_path / "policy.pt", weights_only=True)
+    env = train.make_env(cfg, safe=True)
+    fresh = PPO("MlpPolicy", env, seed=1, device="cpu", **cfg["algo_kwargs"])
+    before = {k: v.clone() for k, v in fresh.policy.state_dict().items()}
+    fresh.policy.load_state_dict(state)
+    assert any(not torch.equal(before[k], v) for k, v in fresh.policy.state_dict().items())
+    obs, _ = env.reset(seed=0)
+    action, _ = fresh.predict(obs, deterministic=True)
+    assert env.action_space.contains(action)
+
+
+def test_config_errors_name_the_problem(tmp_path):
+    train = _train_module()
+    bad = tmp_path / "bad.toml"
+    bad.write_text('env = "smgym/Planar6R-Reach-v0"\nalgo = "dqn"\nsteps = 10\n')
+    with pytest.raises(ValueError, match=r"unknown algo 'dqn'; valid algos are \['ppo', 'sac'\]"):
+        train.load_config(bad)
+    bad.write_text('algo = "ppo"\nsteps = 10\n')
+    with pytest.raises(ValueError, match="missing key 'env'"):
+        train.load_config(bad)
