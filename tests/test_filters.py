@@ -105,7 +105,7 @@ def test_sliding_mode_filter_keeps_the_iiwa_constraints_under_random_actions():
 
 def test_make_filter_errors_list_the_valid_choices():
     sc = load("iiwa-track")
-    with pytest.raises(ValueError, match=r"valid filters are \['none', 'sliding-mode'\]"):
+    with pytest.raises(ValueError, match=r"valid filters are \['cbf-qp', 'none', 'sliding-mode'\]"):
         make_filter("cbf", sc)
     with pytest.raises(ValueError, match="valid parameters are"):
         SlidingModeFilter(sc, gain=3)

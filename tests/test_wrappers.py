@@ -54,12 +54,13 @@ def test_sliding_mode_reports_interventions_only_when_it_changes_the_command():
     assert seen > 0
 
 
-def test_joint_mode_keeps_a_reach_arm_inside_under_random_actions():
-    env = SafetyFilter(gym.make("smgym/Planar6R-Reach-v0", backend="kinematic", frame_skip=1), mode="joint")
+@pytest.mark.parametrize("name", ["sliding-mode", "cbf-qp"])
+def test_joint_mode_keeps_a_reach_arm_inside_under_random_actions(name):
+    env = SafetyFilter(gym.make("smgym/Planar6R-Reach-v0", backend="kinematic", frame_skip=1), name, mode="joint")
     raw = gym.make("smgym/Planar6R-Reach-v0", backend="kinematic", frame_skip=1).unwrapped
     bound = env.filter.chattering_bound
     worst = {"filtered": -np.inf, "raw": -np.inf}
-    for name, e in (("filtered", env), ("raw", raw)):
+    for which, e in (("filtered", env), ("raw", raw)):
         e.reset(seed=0)
         rng = np.random.default_rng(0)
         for period in range(5_000):
@@ -67,10 +68,10 @@ def test_joint_mode_keeps_a_reach_arm_inside_under_random_actions():
                 action = rng.uniform(-1, 1, 6)
             _, _, terminated, truncated, info = e.step(action)
             sigma = np.array(list(info["sigma"].values()))
-            if name == "filtered" and info["filter"]["blocked"] is None:
-                worst[name] = max(worst[name], float((sigma - bound).max()))
-            elif name == "raw":
-                worst[name] = max(worst[name], float(sigma.max()))
+            if which == "filtered" and info["filter"].get("blocked") is None:
+                worst[which] = max(worst[which], float((sigma - bound).max()))
+            elif which == "raw":
+                worst[which] = max(worst[which], float(sigma.max()))
             if terminated or truncated:
                 e.reset()
     assert worst["filtered"] <= 0.0

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 from .base import ArmState, Filter, PassThrough
+from .cbf_qp import CBFQPFilter
 from .sliding_mode import SlidingModeFilter
 
-FILTERS = {"none": PassThrough, "sliding-mode": SlidingModeFilter}
+FILTERS = {"none": PassThrough, "sliding-mode": SlidingModeFilter, "cbf-qp": CBFQPFilter}
 
 
 def make_filter(name: str | Filter | None, scenario, **params) -> Filter:
-    """A filter for ``scenario`` by name ("sliding-mode", "none"), or ``name`` itself if it is a Filter."""
+    """A filter for ``scenario`` by name ("sliding-mode", "cbf-qp", "none"), or ``name`` itself if it is a Filter."""
     if isinstance(name, Filter):
         if params:
             raise ValueError(f"parameters {sorted(params)} given with a filter object; set them on the object")
@@ -25,4 +26,4 @@ def make_filter(name: str | Filter | None, scenario, **params) -> Filter:
     return FILTERS[name](scenario, **params)
 
 
-__all__ = ["FILTERS", "ArmState", "Filter", "PassThrough", "SlidingModeFilter", "make_filter"]
+__all__ = ["FILTERS", "ArmState", "CBFQPFilter", "Filter", "PassThrough", "SlidingModeFilter", "make_filter"]

@@ -22,10 +22,12 @@ class SafetyFilter(gym.Wrapper):
 
     Args:
         env: an smgym environment (``gym.make("smgym/...")``), possibly wrapped.
-        filter: "sliding-mode" (default), "none", or a ``smgym.filters.Filter`` object.
+        filter: "sliding-mode" (default), "cbf-qp" (the rival QP, ``smgym.filters.CBFQPFilter``), "none", or a
+            ``smgym.filters.Filter`` object.
         mode: "task", the paper's form: the correction acts in the null space of the task Jacobian and f_AR slows
             the task; "joint": B = I, the correction may use every joint (for sources that know no task).
-        **params: the filter's parameters (for "sliding-mode": alpha, u_plus, law, alpha_ar, ...).
+        **params: the filter's parameters (for "sliding-mode": alpha, u_plus, law, alpha_ar, ...; for "cbf-qp":
+            task, task_weight, solver, fallback — task defaults to "equality" in task mode, "none" in joint mode).
 
     ``info["filter"]`` gains ``nominal`` and ``applied`` (the commanded and the applied joint velocity of the last
     control period, rad/s), ``intervened`` (control periods of this step where the filter changed the command),
@@ -41,8 +43,10 @@ class SafetyFilter(gym.Wrapper):
         if mode not in MODES:
             raise ValueError(f"unknown mode {mode!r}; valid modes are {list(MODES)}")
         super().__init__(env)
-        if isinstance(filter, str) and filter == "sliding-mode":
+        if filter == "sliding-mode":
             params["mode"] = mode
+        elif filter == "cbf-qp":  # the QP keeps the task as equality rows, or ignores it
+            params.setdefault("task", "equality" if mode == "task" else "none")
         self.filter = base.set_filter(make_filter(filter, base.scenario, **params))
         self.mode = mode
         self._count = 0
