@@ -67,7 +67,7 @@ def test_the_time_scale_slows_the_reference(time_scale):
     assert env.task.lam == pytest.approx(expected)
     _, target_vel = env.task.target()
     _, dv = env.task.path(env.task.lam)
-    np.testing.assert_allclose(target_vel, dv * env.task.lambda_dot * time_scale)
+    np.testing.assert_allclose(target_vel, dv * env.task.lambda_dot)  # the full-rate feed-forward of eq. (53)
 
 
 def test_sliding_mode_filter_keeps_the_iiwa_constraints_under_random_actions():

@@ -13,7 +13,8 @@ Observation: Box float32, the concatenation (``observation_layout`` gives each p
     qdot (n)        joint velocities, rad/s, bounds +- 2 v_max
     position (m)    task point position, m, bounds base +- (reach + 0.1)
     target (m)      reference position (track) or goal (reach), m, same bounds
-    target_vel (m)  reference velocity dv/dlambda * lambda_dot, m/s (zeros for reach), bounds its path maximum
+    target_vel (m)  reference velocity at full rate, dv/dlambda * lambda_dot_max, m/s (zeros for reach; the filter
+                    slows the whole command, this included, by f_AR), bounds its path maximum
     sigma (N)       constraint values (<= 0 fulfilled), bounds +- 10
 Every part is clipped into its bounds; ``info`` carries the raw values.
 

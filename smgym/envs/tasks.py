@@ -14,8 +14,9 @@ import numpy as np
 class TrackTask:
     """Follow p_ref = v(lambda) (eq. 3); lambda advances at f_AR lambda_dot_max (Sec. 6.1).
 
-    The target velocity is dv/dlambda times the current lambda rate (slowed by the filter's time-scale).
-    Done when lambda reaches the path's end.
+    The target velocity is the full-rate dv/dlambda lambda_dot_max, the feed-forward of eq. (53): a filter
+    that slows the task scales the whole command by f_AR (Sec. 6.1), reference included, so a source that
+    commands the full rate moves exactly as fast as the slowed reference. Done when lambda reaches the path's end.
     """
 
     kind = "track"
@@ -46,7 +47,7 @@ class TrackTask:
 
     def target(self) -> tuple[np.ndarray, np.ndarray]:
         p, dp = self.path(self.lam)
-        return p, dp * (self.scale * self.lambda_dot)
+        return p, dp * self.lambda_dot
 
     @property
     def progress(self) -> float:
