@@ -24,3 +24,13 @@ def test_readme_gymnasium_example_runs():
     exec(compile(blocks[0], "README.md", "exec"), scope)  # noqa: S102
     assert scope["info"]["cost"] >= 0.0
     assert scope["env"].observation_space.contains(scope["obs"])
+
+
+def test_readme_safety_filter_example_runs():
+    blocks = [b for b in re.findall(r"```python\n(.*?)```", README.read_text(), re.S) if "gym.make" in b]
+    scope: dict = {}
+    exec(compile(blocks[0], "README.md", "exec"), scope)  # noqa: S102  (imports gym and smgym)
+    safety = [b for b in blocks if "SafetyFilter" in b]
+    assert safety, "the README has no SafetyFilter example"
+    exec(compile(safety[0], "README.md", "exec"), scope)  # noqa: S102
+    assert scope["info"]["filter"]["applied"].shape == (5,)
