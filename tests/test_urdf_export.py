@@ -17,6 +17,7 @@ import pybullet_data
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from test_robots import random_pose as robot_pose
 
 from smgym.envs.bullet_arm import BulletArm, frames_from_poses, quaternion_xyzw
 from smgym.robots import JointLimits, Point, SerialChain, from_urdf, planar, puma560
@@ -36,16 +37,9 @@ DEAD = r"PyBullet client \d+ is not connected \(it died or was disconnected\); c
 
 
 # ---------------------------------------------------------------------------- helpers
-def random_pose(rng: np.random.Generator, scale: float = 0.4) -> np.ndarray:
-    """A random rigid transform (rotation from the QR of a Gaussian matrix, det +1)."""
-    Q, R = np.linalg.qr(rng.normal(size=(3, 3)))
-    Q = Q @ np.diag(np.sign(np.diag(R)))
-    if np.linalg.det(Q) < 0:
-        Q[:, 0] = -Q[:, 0]
-    T = np.eye(4)
-    T[:3, :3] = Q
-    T[:3, 3] = rng.uniform(-scale, scale, 3)
-    return T
+def random_pose(rng: np.random.Generator) -> np.ndarray:
+    """A random rigid transform, translations within 0.4 m (``test_robots.random_pose``)."""
+    return robot_pose(rng, scale=0.4)
 
 
 def random_chain(seed: int = 11, n: int = 6) -> SerialChain:
