@@ -93,6 +93,19 @@ def test_composes_with_gymnasium_wrappers_and_vector_envs():
     envs.close()
 
 
+@pytest.mark.parametrize("name", ["sliding-mode", "cbf-qp"])
+def test_intervention_counts_start_again_at_each_episode(name):
+    env = SafetyFilter(gym.make("smgym/Planar6R-Reach-v0", backend="kinematic"), name, mode="joint")
+    rng = np.random.default_rng(0)
+    for episode in range(3):
+        env.reset(seed=episode)
+        for _ in range(30):
+            _, _, terminated, truncated, info = env.step(rng.uniform(-1, 1, 6))
+            assert 0 <= info["filter"]["intervened"] <= env.unwrapped.frame_skip
+            if terminated or truncated:
+                break
+
+
 def test_bad_input():
     with pytest.raises(TypeError, match="needs an smgym environment"):
         SafetyFilter(gym.make("CartPole-v1"))

@@ -52,9 +52,9 @@ class SafetyFilter(gym.Wrapper):
         self._count = 0
 
     def reset(self, **kwargs):
-        self.filter.reset()  # the environment resets its filter too; this keeps the wrapper's view consistent
+        out = self.env.reset(**kwargs)  # resets the filter too (which may zero its counters)
         self._count = self.filter.interventions
-        return self.env.reset(**kwargs)
+        return out
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
