@@ -2,8 +2,9 @@
 
 Two workloads, each acting every frame_skip control steps (the scenario's default); episodes are reset when they
 end. ``random``: uniform random actions in [-1, 1] (seeded), which keep pushing the arm into its constraints.
-``task``: the resolved-rate controller of eq. (53), q_dot = J^+ (v_ref + Kp_max e) toward the path or goal,
-computed at the agent's rate, so constraints are active only where the task drives the arm into them.
+``task``: the resolved-rate controller of eq. (53), q_dot = J^+ (v_ref + Kp_max e) toward the path or goal
+(``smgym.sources.PseudoInverse``), computed at the agent's rate, so constraints are active only where the task
+drives the arm into them.
 A control step is one period of the loop: constraints, filter, backend. Results go to the terminal and to
 benchmarks/results/env_speed.md. The machine is shared: figures move by 10-30 % between runs, and the random
 workload's figure depends on how often the random sequence drives the arm into its constraints.
@@ -22,46 +23,32 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from smgym.control import KinematicController
 from smgym.envs import ENV_IDS
+from smgym.sources import PseudoInverse
 
 OUT = Path(__file__).resolve().parent / "results" / "env_speed.md"
 TARGETS = {("smgym/Iiwa-Track-v0", "pybullet", "sliding-mode"): 8000,
            ("smgym/Iiwa-Track-v0", "kinematic", "sliding-mode"): 20000}
 
 
-REACH = KinematicController(Kp_max=5.0, lambda_dot_max=1.0)  # 1/s: reach scenarios have no [controller]
-
-
-def task_action(env) -> np.ndarray:
-    """eq. (53) toward the current path point (the scenario's controller) or goal, as a normalised action."""
-    kin, point, sc = env._kin, env.point, env.scenario
-    if sc.controller is not None:
-        p_ref, dv = env.task.reference()
-        pdot = sc.controller.command(point.position(kin), p_ref, dv)
-    else:
-        goal, still = env.task.target()
-        pdot = REACH.command(point.position(kin), goal, still)
-    return np.clip(sc.resolver(point.jacobian(kin)).pinv @ pdot / env.v_max, -1.0, 1.0)
-
-
 def measure(env_id: str, backend: str, filt: str, seconds: float, workload: str = "random") -> dict:
     env = gym.make(env_id, backend=backend, filter=filt, report_timing=True).unwrapped
     rng = np.random.default_rng(0)
-    env.reset(seed=0)
-    act = (lambda: rng.uniform(-1, 1, env.n)) if workload == "random" else (lambda: task_action(env))
-    env.step(act())  # warm-up
+    obs, _ = env.reset(seed=0)
+    source = PseudoInverse(env)
+    act = (lambda: rng.uniform(-1, 1, env.n)) if workload == "random" else (lambda: source.predict(obs)[0])
+    obs, *_ = env.step(act())  # warm-up
     steps = agent_steps = 0
     filter_us = []
     start = time.perf_counter()
     while time.perf_counter() - start < seconds:
         before = env._step
-        _, _, terminated, truncated, info = env.step(act())
+        obs, _, terminated, truncated, info = env.step(act())
         steps += env._step - before
         agent_steps += 1
         filter_us.append(info["filter"]["us_per_step"])
         if terminated or truncated:
-            env.reset()
+            obs, _ = env.reset()
     wall = time.perf_counter() - start
     env.close()
     return {"steps_per_s": steps / wall, "us_per_step": 1e6 * wall / steps, "agent_steps": agent_steps,
