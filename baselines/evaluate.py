@@ -5,8 +5,9 @@
 
 A policy is a training run folder (``policy.pt`` + ``config.json`` from ``train.py``) or ``source:NAME`` for one of
 ``smgym.sources.SOURCES``. For each policy and filter it prints the mean return, the success rate (reach) or the
-mean tracking error (track), the mean episode cost, the max violation over all episodes, and the filter's median
-µs per control period. Filters run in joint mode for trained policies (they know no task), task mode for sources.
+mean tracking error (track), the mean episode cost, the max violation over all episodes, the share of control
+periods in which the filter stopped the command (blocking, or the QP's stop fallback), and the filter's median µs
+per control period. Filters run in joint mode for trained policies (they know no task), task mode for sources.
 """
 
 from __future__ import annotations
@@ -66,6 +67,7 @@ def evaluate(env_id: str, spec: str, filt: str, episodes: int, seed: int, env_kw
     if filt != "none":
         env = SafetyFilter(env, filt, mode=mode)
     returns, costs, errors, successes, us = [], [], [], [], []
+    stops = periods = 0
     worst = 0.0
     for ep in range(episodes):
         obs, _ = env.reset(seed=seed + ep)
@@ -82,6 +84,8 @@ def evaluate(env_id: str, spec: str, filt: str, episodes: int, seed: int, env_kw
             if filt != "none":
                 us.append(info["filter"]["us_per_step"])
             done = terminated or truncated
+        stops += env.unwrapped.filter.stops  # this episode's (the filters count from their reset)
+        periods += round(info["t"] / env.unwrapped.dt)
         returns.append(total)
         costs.append(cost)
         errors.append(float(np.mean(errs)))
@@ -89,7 +93,18 @@ def evaluate(env_id: str, spec: str, filt: str, episodes: int, seed: int, env_kw
     env.close()
     return {"return": float(np.mean(returns)), "success": float(np.mean(successes)),
             "tracking_error": float(np.mean(errors)), "cost": float(np.mean(costs)), "max_violation": worst,
-            "filter_us": float(np.median(us)) if us else 0.0}
+            "filter_us": float(np.median(us)) if us else 0.0, "stopped": stops / max(periods, 1)}
+
+
+TABLE_HEAD = ("| env | policy | filter | return | {quality} | episode cost | max violation | stopped | "
+              "filter µs/period |\n|---|---|---|---|---|---|---|---|---|")
+
+
+def row(env_id: str, spec: str, filt: str, r: dict) -> str:
+    """One markdown table row for ``evaluate``'s result ``r`` (success rate for reach, tracking error otherwise)."""
+    quality = f"{100 * r['success']:.0f} %" if "Reach" in env_id else f"{1e3 * r['tracking_error']:.2f} mm"
+    return (f"| {env_id} | {spec} | {filt} | {r['return']:.2f} | {quality} | {r['cost']:.3g} | "
+            f"{r['max_violation']:.3g} | {100 * r['stopped']:.1f} % | {r['filter_us']:.1f} |")
 
 
 def main() -> None:
@@ -101,16 +116,11 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1000)
     ap.add_argument("--backend", default="kinematic")
     args = ap.parse_args()
-    reach = "Reach" in args.env
-    print(f"| env | policy | filter | return | {'success' if reach else 'tracking error (m)'} | episode cost | "
-          "max violation | filter µs/period |")
-    print("|---|---|---|---|---|---|---|---|")
+    print(TABLE_HEAD.format(quality="success" if "Reach" in args.env else "tracking error"))
     for spec in args.policy:
         for filt in args.filters:
             r = evaluate(args.env, spec, filt, args.episodes, args.seed, {"backend": args.backend})
-            quality = f"{100 * r['success']:.0f} %" if reach else f"{r['tracking_error']:.4f}"
-            print(f"| {args.env} | {spec} | {filt} | {r['return']:.2f} | {quality} | {r['cost']:.3g} | "
-                  f"{r['max_violation']:.3g} | {r['filter_us']:.1f} |", flush=True)
+            print(row(args.env, spec, filt, r), flush=True)
 
 
 if __name__ == "__main__":

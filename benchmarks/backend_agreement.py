@@ -1,8 +1,9 @@
 """The paper's case studies in the environments: the kinematic case study, the kinematic backend and PyBullet.
 
-Each environment runs eq. (53) at the control rate (frame_skip = 1) under the sliding-mode filter
-(``smgym.envs.rollout.track``). Prints completion time, tracking error after 0.5 s and the largest sigma of the
-supervised constraints for each; tests/test_env_agreement.py asserts the tolerances.
+Each environment runs eq. (53) at the control rate (frame_skip = 1) under the sliding-mode filter without its guard
+(``block_violation=None``: the paper's supervisor; ``smgym.envs.rollout.track``). Prints completion time, tracking
+error after 0.5 s and the largest sigma of the supervised constraints for each; tests/test_env_agreement.py asserts
+the tolerances.
 
     python benchmarks/backend_agreement.py [--only paper-6r] [--set robot.effort=2000]
 """
@@ -35,8 +36,9 @@ def main() -> None:
         print(f"| {name} | core (smgym run) | {s['duration_s']:.4f} | {1e3 * s['tracking_rms']:.3f} | "
               f"{1e3 * s['tracking_max']:.3f} | {s['max_violation']:.3e} |")
         for backend in ("kinematic", "pybullet"):
-            env = gym.make(env_id, backend=backend, filter="sliding-mode", frame_skip=1, **overrides)
-            r = track(env.unwrapped)
+            env = gym.make(env_id, backend=backend, frame_skip=1, **overrides).unwrapped
+            env.set_filter("sliding-mode", block_violation=None)  # the paper's supervisor, as smgym run
+            r = track(env)
             top = max(v for k, v in r.max_sigma.items() if k not in r.unsupervised)
             print(f"| {name} | env, {backend} | {r.t:.4f}{'' if r.completed else ' (not finished)'} | "
                   f"{1e3 * r.rms:.3f} | {1e3 * r.max:.3f} | {top:.3e} |")

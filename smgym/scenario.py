@@ -323,6 +323,7 @@ def build(raw: dict, file: Path) -> Scenario:
             Ts=Ts, alpha=sup.num("alpha"), u_plus=sup.num("u_plus"), law=sup.text("law", "transpose"),
             alpha_ar=sup.num("alpha_ar", None), transversality_tol=sup.num("transversality_tol", 1e-6),
             block_time=sup.num("block_time", 0.1), block_sigma=sup.num("block_sigma", None),
+            block_violation=sup.num("block_violation", None),
             initial=sup.text("initial", "raise"), initial_tol=sup.num("initial_tol", 1e-9),
         )
     except ValueError as e:
@@ -543,6 +544,7 @@ def _reference(r: _Reader) -> RefPath:
 _ALIASES = {
     "K": "supervisor.K", "alpha": "supervisor.alpha", "u_plus": "supervisor.u_plus",
     "alpha_ar": "supervisor.alpha_ar", "law": "supervisor.law", "block_time": "supervisor.block_time",
+    "block_violation": "supervisor.block_violation",
     "Kp_max": "controller.Kp_max", "lambda_dot_max": "controller.lambda_dot_max", "Ts": "simulation.Ts",
     "t_max": "simulation.t_max", "q0": "simulation.q0", "control_dt": "simulation.Ts",
     "frame_skip": "env.frame_skip", "q0_noise": "env.q0_noise", "success_tolerance": "env.success_tolerance",

@@ -90,7 +90,7 @@ def test_equality_keeps_the_task_and_falls_back_when_infeasible(sc, solver):
         st.grad[i] = np.random.default_rng(i).normal(size=n)
         st.sigma[i] = -1e-4
         cmd = cmd + 0.05 * st.grad[i] / np.linalg.norm(st.grad[i])
-    f = CBFQPFilter(sc, task="equality", solver=solver)
+    f = CBFQPFilter(sc, task="equality", fallback="stop", solver=solver)
     qdot, scale = f(st, cmd)
     assert scale == 1.0 and f.infeasible == 0 and f.status == "optimal"
     np.testing.assert_allclose(st.J @ qdot, st.J @ cmd, rtol=0, atol=1e-9)

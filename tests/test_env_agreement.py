@@ -1,10 +1,10 @@
 """The two backends agree on the paper's case studies.
 
 Both environments run the paper's controller (eq. 53, b_c = 0) at the control rate (frame_skip = 1) under the
-sliding-mode filter, like ``smgym run``. The kinematic backend is Assumption 1 itself, so it must reproduce the
-core case study to round-off. PyBullet adds dynamics: each velocity motor reaches its command within one step
-only up to its force limit and the solver's tolerance, so the trajectories drift apart a little. Tolerances, and
-why:
+sliding-mode filter without the filter's guard (``block_violation=None``), like ``smgym run``. The kinematic backend
+is Assumption 1 itself, so it must reproduce the core case study to round-off. PyBullet adds dynamics: each velocity
+motor reaches its command within one step only up to its force limit and the solver's tolerance, so the trajectories
+drift apart a little. Tolerances, and why:
 - completion time within 1 %: the reference advances at f_AR lambda_dot_max in both, and f_AR depends on the
   same constraint activity;
 - max violation of each supervised constraint: the same order of magnitude (a factor of 3 either way when it
@@ -25,7 +25,8 @@ from smgym.envs.rollout import track
 
 
 def run_env(env_id: str, backend: str) -> dict:
-    env = gym.make(env_id, backend=backend, filter="sliding-mode", frame_skip=1).unwrapped
+    env = gym.make(env_id, backend=backend, frame_skip=1).unwrapped
+    env.set_filter("sliding-mode", block_violation=None)  # the paper's supervisor, as smgym run (no guard)
     r = track(env)
     assert r.action_clipped == 0
     return {"completed": r.completed, "t": r.t, "rms": r.rms, "max": r.max, "max_sigma": r.max_sigma}

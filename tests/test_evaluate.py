@@ -25,7 +25,7 @@ def test_sources_under_each_filter_report_the_table_columns():
     rows = {f: ev.evaluate("smgym/Planar6R-Reach-v0", "source:pseudo-inverse", f, 1, 0, {"backend": "kinematic"})
             for f in ("none", "sliding-mode", "cbf-qp")}
     for r in rows.values():
-        assert set(r) == {"return", "success", "tracking_error", "cost", "max_violation", "filter_us"}
+        assert set(r) == {"return", "success", "tracking_error", "cost", "max_violation", "filter_us", "stopped"}
         assert r["cost"] >= 0 and r["max_violation"] >= 0
     assert rows["none"]["filter_us"] == 0.0 and rows["cbf-qp"]["filter_us"] > 0.0
 

@@ -113,3 +113,28 @@ def test_make_filter_errors_list_the_valid_choices():
         SlidingModeFilter(sc, mode="both")
     f = SlidingModeFilter(sc, mode="joint", u_plus=2.0)
     assert f.supervisor.u_plus == 2.0 and make_filter(f, sc) is f
+
+
+def test_recording_keeps_what_the_filter_saw_and_did():
+    """Recording: one entry per control period; the recorded d sigma/dt matches the finite differences of the
+    recorded sigmas (kinematic backend: q_k+1 = q_k + Ts q_dot_k), and the stop flags are the filter's blocks."""
+    from smgym.filters import Recording
+
+    env = gym.make("smgym/Planar6R-Reach-v0", backend="kinematic", frame_skip=1).unwrapped
+    inner = SlidingModeFilter(env.scenario, mode="joint")
+    rec = Recording(inner, env.v_max, keep_states=True)
+    env.set_filter(rec)
+    env.reset(seed=0)
+    blocked = []
+    push = np.ones(env.n, dtype=np.float32)  # every joint at full speed: into the floor, the wall or the disc
+    for _ in range(600):
+        env.step(push)
+        blocked.append(inner.supervisor.info.blocked is not None)
+    sigma, rate = np.array(rec.sigma), np.array(rec.rate)
+    assert len(rec.states) == len(rec.speed) == sigma.shape[0] == 600
+    fd = np.diff(sigma, axis=0) / env.dt
+    np.testing.assert_allclose(rate[:-1], fd, atol=0.05 * np.abs(fd).max())
+    assert rec.stopped == blocked and any(blocked)
+    st, cmd = rec.states[10]
+    np.testing.assert_array_equal(st.sigma, sigma[10])
+    np.testing.assert_allclose(cmd, push * env.v_max)

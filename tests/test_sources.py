@@ -1,4 +1,5 @@
-"""Action sources (smgym.sources): the SB3 predict interface, eq. (53), the GPM and the potential field."""
+"""Action sources (smgym.sources): the SB3 predict interface, eq. (53), the GPM, the potential field and the
+adversaries (random, push, greedy)."""
 
 from __future__ import annotations
 
@@ -7,8 +8,9 @@ import numpy as np
 import pytest
 
 import smgym  # noqa: F401  (registers the ids)
-from smgym.sources import SOURCES, GradientProjection, PotentialField, PseudoInverse
+from smgym.sources import SOURCES, GradientProjection, Greedy, PotentialField, PseudoInverse, Push, UniformRandom
 
+CLASSICAL = ["pseudo-inverse", "gradient-projection", "potential-field"]
 IDS = ["smgym/Planar6R-Track-v0", "smgym/Puma560-Track-v0", "smgym/Iiwa-Track-v0", "smgym/Planar6R-Reach-v0",
        "smgym/Panda-Reach-v0"]
 
@@ -38,7 +40,7 @@ def run(env, source, settle=0.5):
 
 # ---------------------------------------------------------------------- interface
 @pytest.mark.parametrize("env_id", IDS)
-@pytest.mark.parametrize("name", list(SOURCES))
+@pytest.mark.parametrize("name", CLASSICAL)
 def test_check(env_id, name):
     env = make(env_id)
     source = SOURCES[name](env)
@@ -232,3 +234,43 @@ def test_sb3_evaluate_policy():
     rewards, lengths = evaluation.evaluate_policy(PseudoInverse(env), env, n_eval_episodes=2,
                                                   return_episode_rewards=True, warn=False)
     assert len(rewards) == 2 and all(np.isfinite(rewards))
+
+
+# ---------------------------------------------------------------------- adversaries
+@pytest.mark.parametrize("env_id", IDS)
+def test_adversaries_have_the_policy_interface_and_do_what_they_say(env_id):
+    env = make(env_id)
+    base = env.unwrapped
+    obs, _ = env.reset(seed=1)
+    sc = base.scenario
+    q = obs[base.observation_layout["q"]].astype(float)
+    ev = sc.constraints.evaluate(sc.robot.forward(q), 0.0)
+    h = base.dt * base.frame_skip
+    for cls in (UniformRandom, Push, Greedy):
+        source = cls(env)
+        action, state = source.predict(obs)
+        assert state is None and action.shape == (base.n,) and action.dtype == np.float32
+        assert env.action_space.contains(action)
+        batch, _ = source.predict(np.stack([obs, obs]))
+        assert batch.shape == (2, base.n) and batch.dtype == np.float32
+    # random: seeded, reproducible, and spread over the box
+    a, b = UniformRandom(env, seed=7), UniformRandom(env, seed=7)
+    draws = np.array([a(obs) for _ in range(200)])
+    np.testing.assert_array_equal(draws, np.array([b(obs) for _ in range(200)]))
+    assert draws.min() < -0.9 and draws.max() > 0.9 and abs(draws.mean()) < 0.1
+    # push: full speed up the gradient of the nearest movable constraint
+    movable = np.abs(ev.grad).max(axis=1) > 0
+    i = int(np.argmax(np.where(movable, ev.sigma, -np.inf)))
+    qdot = Push(env).joint_velocity_of(obs)
+    assert np.abs(qdot / base.v_max).max() == pytest.approx(1.0)
+    assert abs(np.dot(qdot, ev.grad[i]) / (np.linalg.norm(qdot) * np.linalg.norm(ev.grad[i])) - 1.0) < 1e-12
+
+    def after(v):  # the largest sigma one agent step later, with the true kinematics
+        return sc.constraints.evaluate(sc.robot.forward(q + h * v), 0.0).sigma.max()
+
+    # greedy: no box vertex drawn at random and no push does worse to the constraints than greedy's choice
+    greedy = after(Greedy(env).joint_velocity_of(obs))
+    rng = np.random.default_rng(0)
+    others = [after(np.sign(rng.uniform(-1, 1, base.n)) * base.v_max) for _ in range(300)] + [after(qdot)]
+    assert greedy >= max(others) - 1e-12
+    env.close()

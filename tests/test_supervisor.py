@@ -266,6 +266,27 @@ def test_repeated_unfulfilment_stops_the_task_and_keeps_the_constraint_bounded()
     assert sig_free[:, 0].max() > 3 * sig_b[:, 0].max()
 
 
+def test_the_guard_stops_the_task_while_a_constraint_is_beyond_its_bound():
+    """block_violation (beyond the paper): u_plus far too small, repeated blocking out of reach (block_time
+    100 s). Without the guard the limit is overrun by far more than (51); with it, sigma exceeds (51) only at
+    samples reported as blocked, where the command is dropped (q_dot = b_SM, |q_dot| <= u_plus), and the task
+    runs again once sigma is back."""
+    limit = JointRange(["q1"], 0.0, 1.0)
+    cmd, u_plus = [2.0, 0.0, 0.0], 0.2
+    bound = TS * ALPHA * K * u_plus  # eq. (51)
+    sig, _, infos, _ = joint_space_run(cmd, [limit], [0.9, 0, 0], 4000, u_plus=u_plus, block_time=100.0,
+                                       block_violation=1.0)
+    over = sig[:, 0] > bound
+    assert over.any() and all(infos[k].blocked == "violation" for k in np.flatnonzero(over))
+    assert sig[:, 0].max() < 2 * bound  # one sample of overshoot at most
+    resumed = [i.time_scale for i in infos[np.flatnonzero(over)[0]:]]
+    assert 0.0 in resumed and max(resumed) > 0.0  # stopped, then running again
+    sig_free, _, _, _ = joint_space_run(cmd, [limit], [0.9, 0, 0], 4000, u_plus=u_plus, block_time=100.0)
+    assert sig_free[:, 0].max() > 10 * bound
+    with pytest.raises(ValueError, match="block_violation"):
+        params(block_violation=0.0)
+
+
 # ---------------------------------------------------------------------------------------------- auto-regulation
 def test_auto_regulation_slows_the_task_until_the_constraint_holds():
     """Sec. 4.3: too small an amplitude, auto-regulation on: f_AR drops below 1 and the violation stays far

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from .base import ArmState, Filter, PassThrough
 from .cbf_qp import CBFQPFilter
+from .recording import Recording
 from .sliding_mode import SlidingModeFilter
 
 FILTERS = {"none": PassThrough, "sliding-mode": SlidingModeFilter, "cbf-qp": CBFQPFilter}
@@ -26,4 +27,5 @@ def make_filter(name: str | Filter | None, scenario, **params) -> Filter:
     return FILTERS[name](scenario, **params)
 
 
-__all__ = ["FILTERS", "ArmState", "CBFQPFilter", "Filter", "PassThrough", "SlidingModeFilter", "make_filter"]
+__all__ = ["FILTERS", "ArmState", "CBFQPFilter", "Filter", "PassThrough", "Recording", "SlidingModeFilter",
+           "make_filter"]

@@ -49,6 +49,8 @@ class Filter:
         n: number of joints; N: number of constraints.
         chattering_bound: the largest sigma (N,) the filter promises to keep (inf where it promises nothing).
         interventions: calls so far whose returned velocity or time-scale differed from the command's.
+        stops: calls since the last reset that dropped the command to keep the constraints (the sliding-mode
+            filter's blocking, the QP's fallback to a stop).
     """
 
     name = "filter"
@@ -57,6 +59,7 @@ class Filter:
         self.n, self.N = int(n), int(N)
         self.chattering_bound = np.full(self.N, np.inf)
         self.interventions = 0
+        self.stops = 0
 
     def reset(self) -> None:
         """Back to the initial state (called by the environment's reset)."""

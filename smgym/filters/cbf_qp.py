@@ -173,7 +173,9 @@ class CBFQPFilter(Filter):
         task: "equality", "penalty" or "none".
         task_weight: w of the penalty form (> 0; also used by the "soft-task" fallback).
         solver: "daqp" (default, measured fastest) or "quadprog" (needs ``pip install quadprog``).
-        fallback: "stop" or "soft-task" when the QP is infeasible.
+        fallback: "soft-task" (default) or "stop" when the QP is infeasible. With the equality form, "stop" can
+            deadlock a tracking task: the stop freezes the reference (time-scale 0), so the next period poses the
+            same infeasible QP (Puma560-Track stops at its first period for good).
 
     Attributes:
         interventions: calls whose output differed from the command.
@@ -193,7 +195,7 @@ class CBFQPFilter(Filter):
     name = "cbf-qp"
 
     def __init__(self, scenario, *, task: str = "equality", task_weight: float = 1e3, solver: str = "daqp",
-                 fallback: str = "stop"):
+                 fallback: str = "soft-task"):
         sc = scenario
         super().__init__(sc.robot.n, sc.constraints.size)
         if task not in TASKS:

@@ -17,6 +17,7 @@ from ..supervisor import SlidingModeSupervisor, SupervisorParams
 from .base import ArmState, Filter
 
 MODES = ("task", "joint")
+GUARD = 1.0  # the default block_violation: the filter stops the task beyond its own bound (51)
 
 
 class SlidingModeFilter(Filter):
@@ -28,6 +29,14 @@ class SlidingModeFilter(Filter):
         **params: overrides of the scenario's supervisor settings (the fields of ``SupervisorParams``
             except Ts, which is the control period): alpha, u_plus, law, alpha_ar, ...; ``report_bound``
             (the per-step lower bound u^phi of (37), in the diagnostics as ``u_lower``) is off unless set.
+
+    The filter's promise (``chattering_bound``) is eq. (51) for every supervised constraint: sigma_i stays below
+    Ts alpha K_i u_plus, or the filter reports blocking (``diagnostics()["blocked"]``) and drops the command.
+    The paper's supervisor keeps that promise only while u_plus exceeds the bound (37) or f_AR scales the command
+    down in time; a source that knows nothing of the constraints (an RL policy at full speed, an adversary) can
+    outrun both. So the filter arms the guard ``block_violation`` (default 1.0, unless the scenario sets it;
+    pass ``block_violation=None`` for the paper's supervisor): while a transversal constraint is beyond
+    block_violation times its bound, the task is stopped and only the correction B b_SM moves the arm.
     """
 
     name = "sliding-mode"
@@ -41,6 +50,8 @@ class SlidingModeFilter(Filter):
         bad = sorted(set(params) - set(valid))
         if bad:
             raise ValueError(f"unknown sliding-mode parameters {bad}; valid parameters are {valid}")
+        if "block_violation" not in params and sc.supervisor.block_violation is None:
+            params["block_violation"] = GUARD
         params.setdefault("report_bound", False)  # the per-step estimate of (37) costs a few us when active
         p = dataclasses.replace(sc.supervisor, **params)
         self.mode = mode
@@ -52,6 +63,7 @@ class SlidingModeFilter(Filter):
 
     def reset(self) -> None:
         self.supervisor.reset()
+        self.stops = 0
 
     def __call__(self, state: ArmState, qdot_cmd: np.ndarray) -> tuple[np.ndarray, float]:
         if self.mode == "task":
@@ -63,6 +75,8 @@ class SlidingModeFilter(Filter):
         qdot = sup.step(state.sigma, state.grad, state.dsdt, B, qdot_cmd)
         if sup.time_scale != 1.0 or sup._b.peak != 0.0:  # else q_dot = 1 * q_dot_cmd + B 0, the command itself
             self.interventions += 1
+            if sup.info.blocked is not None:
+                self.stops += 1
         return qdot, sup.time_scale
 
     def diagnostics(self) -> dict:
@@ -78,6 +92,7 @@ class SlidingModeFilter(Filter):
             "unsupervised": [self.names[i] for i in info.unsupervised],
             "f_ar": float(info.f_ar),
             "blocked": info.blocked,
+            "stops": self.stops,
             "b_sm_norm": math.sqrt(float(b @ b)),
             "u_lower": float(info.u_lower),
         }

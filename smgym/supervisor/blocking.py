@@ -8,7 +8,10 @@ Two detectors, the two the paper names:
   bring it back, so the task must stop. The paper's condition, phi > 0 with L_f phi > 0, fires long before
   the boundary (phi contains K sigma_dot): a tracking point on a path tangent to the boundary (the 6R case
   study at lambda = pi/2, 3 pi/2) would be stopped for good although it never leaves the workspace.
-While blocked the supervisor outputs q_dot = 0 and u_SM = 0; the detector re-arms as soon as the condition
+A third reason to stop, the guard of ``SupervisorParams.block_violation`` (a transversal constraint beyond its
+chattering bound), is not in the paper and is decided in the supervisor itself.
+A non-transversal block makes the supervisor output q_dot = 0 and u_SM = 0; a repeated (or guard) block drops
+only the task, q_dot = B b_SM. The detector re-arms as soon as the condition
 clears (for instance when the command no longer drives the constraint outward).
 """
 

@@ -28,6 +28,10 @@ class SupervisorParams:
         block_time: repeated unfulfilment (s) after which the motion is stopped (Sec. 4.4).
         block_sigma: violation sigma of a non-transversal constraint after which the arm is stopped; None
             (default) uses each constraint's chattering bound (51), Ts alpha K u_plus.
+        block_violation: a guard beyond the paper (None, the default, is the paper's supervisor): while a
+            supervised (transversal) constraint's sigma exceeds block_violation times its chattering bound (51),
+            the sliding mode has been lost (u_plus too small for the command, faster than f_AR could scale it
+            down), so the task is stopped as in repeated blocking (Sec. 4.4: q_dot = B b_SM) until it is back.
         initial: "raise" refuses an initial state outside Phi; "reach" drives it in (footnote 4).
         initial_tol: sigma above this counts as outside at the first step (round-off on a boundary is not).
         report_bound: estimate the lower bound u^phi of (34)/(37), and the active set's smallest singular value,
@@ -42,6 +46,7 @@ class SupervisorParams:
     transversality_tol: float = 1e-6
     block_time: float = 0.1
     block_sigma: float | None = None
+    block_violation: float | None = None
     initial: str = "raise"
     initial_tol: float = 1e-9
     report_bound: bool = True
@@ -53,6 +58,8 @@ class SupervisorParams:
         nonnegative("block_time", self.block_time)
         if self.block_sigma is not None:
             nonnegative("block_sigma", self.block_sigma)
+        if self.block_violation is not None:
+            positive("block_violation", self.block_violation)
         nonnegative("initial_tol", self.initial_tol)
         if self.law not in LAWS:
             raise ValueError(f"unknown law {self.law!r}; valid laws are {list(LAWS)}")

@@ -4,6 +4,10 @@ q_dot = f_AR q_dot_cmd + B b_SM,                 eq. (6)/(38) with b_c inside q_
 phi   = sigma + K (nabla sigma^T q_dot + d sigma/dt)   eq. (39), Sec. 4.6
 u     = 0 if no supervised phi_i > 0, else u_plus d/||d|| from the law        eqs. (18), (36) / (35) / (25)
 b_SM <- b_SM + Ts alpha (u - b_SM)                eq. (40), Euler
+
+Beyond the paper, optional (``SupervisorParams.block_violation``, the environments' filter arms it): a transversal
+constraint whose sigma exceeds block_violation times its chattering bound (51) counts as active whatever its phi,
+and the task is stopped (q_dot = B b_SM, reported as blocked = "violation") until it is back within the bound.
 """
 
 from __future__ import annotations
@@ -35,7 +39,8 @@ class StepInfo:
         u: the switching action u_SM (n,), rad/s.
         f_ar: auto-regulation factor used in this sample.
         time_scale: factor for the reference's motion rate (f_AR, or 0 while blocked).
-        blocked: None, "repeated" or "non-transversal" (Sec. 4.4).
+        blocked: None, "repeated" or "non-transversal" (Sec. 4.4), or "violation" (the guard of
+            ``SupervisorParams.block_violation``).
         reaching: the state is being driven into Phi from outside (footnote 4).
         sv_min: smallest singular value of nabla sigma^T B over the active set (inf if none active; nan when
             several are active and ``report_bound`` is off).
@@ -112,6 +117,8 @@ class SlidingModeSupervisor:
         self.chattering_bound = bound
         tol = bound if params.block_sigma is None else np.full(self.N, params.block_sigma)
         self._blocking = Blocking(params.block_steps, tol)
+        self._guard = None if params.block_violation is None else params.block_violation * bound
+        self._over = np.zeros(self.N, dtype=bool)
         self._grad_prev = np.zeros((self.N, self.n))
         self._dsdt_prev = np.zeros(self.N)
         self.reset()
@@ -177,10 +184,15 @@ class SlidingModeSupervisor:
         u = None
         sv_min, u_lower = math.inf, 0.0
         stop = None
-        if phi_max > 0.0:
+        # the guard (beyond the paper, SupervisorParams.block_violation): constraints beyond it count as active
+        over = self._guard is not None and not self._reaching and np.greater(sigma, self._guard, out=self._over).any()
+        if phi_max > 0.0 or over:
             if not isinstance(B, np.ndarray):
                 B = self._resolve(B)
-            idx = (phi > 0.0).nonzero()[0]
+            cand = phi > 0.0
+            if over:
+                cand |= self._over
+            idx = cand.nonzero()[0]
             GB = grad[idx] @ B  # nabla sigma^T B of the candidates
             G = GB @ GB.T
             rn2 = G.diagonal()
@@ -190,6 +202,8 @@ class SlidingModeSupervisor:
                 if self._blocking.non_transversal(unsupervised, sigma, sdot):
                     stop = "non-transversal"
                 idx, GB, G = idx[ok], GB[ok], G[ok][:, ok]
+            if over and self._over[idx].any():  # a transversal constraint is beyond the guard: the sliding mode
+                stop = stop or "violation"  # is lost; stop the task until it is back
             if idx.size == 1:  # one active constraint: eqs. (36), (35), (25) all give d = -L (eq. 22)
                 active[idx] = True
                 i = int(idx[0])
@@ -213,12 +227,12 @@ class SlidingModeSupervisor:
         repeated = self._ar.update(active, idx)  # Sec. 4.3
         if self._reaching and not idx.size:
             self._reaching = False
-        if self._blocking.repeated(repeated, armed=not self._reaching) and stop is None:
+        if self._blocking.repeated(repeated, armed=not self._reaching) and stop in (None, "violation"):
             stop = "repeated"
         if stop == "non-transversal":  # Sec. 4.4: nothing in the null space helps; stop the arm
             qdot = np.zeros(n)
             u = None
-        elif stop == "repeated":  # Sec. 4.4: stop the task, keep the correction (q_dot_d's task part = 0)
+        elif stop is not None:  # Sec. 4.4: stop the task, keep the correction (q_dot_d's task part = 0)
             qdot = np.zeros(n) if Bb is None else Bb
         if u is None:
             u = np.zeros(n)

@@ -26,13 +26,18 @@ class SafetyFilter(gym.Wrapper):
             ``smgym.filters.Filter`` object.
         mode: "task", the paper's form: the correction acts in the null space of the task Jacobian and f_AR slows
             the task; "joint": B = I, the correction may use every joint (for sources that know no task).
-        **params: the filter's parameters (for "sliding-mode": alpha, u_plus, law, alpha_ar, ...; for "cbf-qp":
-            task, task_weight, solver, fallback — task defaults to "equality" in task mode, "none" in joint mode).
+        **params: the filter's parameters (for "sliding-mode": alpha, u_plus, law, alpha_ar, block_violation, ...;
+            for "cbf-qp": task, task_weight, solver, fallback — task defaults to "equality" in task mode, "none" in
+            joint mode).
+
+    The sliding-mode filter keeps every supervised sigma_i below its chattering bound (51) or reports blocking
+    and drops the command; the guard that makes this hold for any source (``block_violation``, default 1.0) is
+    described in ``smgym.filters.SlidingModeFilter``.
 
     ``info["filter"]`` gains ``nominal`` and ``applied`` (the commanded and the applied joint velocity of the last
     control period, rad/s), ``intervened`` (control periods of this step where the filter changed the command),
     and ``us_per_step`` (the filter's wall time per control period), besides the filter's own diagnostics (active
-    constraints, f_AR, blocking).
+    constraints, f_AR, blocking, ``stops``: periods since the reset in which the command was dropped).
     """
 
     def __init__(self, env: gym.Env, filter: str | Filter = "sliding-mode", mode: str = "task", **params: Any):

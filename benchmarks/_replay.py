@@ -1,0 +1,41 @@
+"""Record the (state, command) sequence a filter sees in an environment, then replay it through other filters.
+
+The recording is ``smgym.filters.Recording(keep_states=True)``. Replaying the same recorded inputs makes filter
+timings like for like: every filter gets the same states, constraints and commands, call by call.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from smgym import stress
+from smgym.filters import ArmState, Filter
+
+
+def record(env_id: str, filt: Filter, source: str, periods: int, seed: int = 0,
+           backend: str = "kinematic") -> list[tuple[ArmState, np.ndarray]]:
+    """``periods`` control periods of ``source`` (a name in ``smgym.sources.SOURCES``) on ``env_id`` under
+    ``filt``, resetting at episode ends (``smgym.stress.run``)."""
+    return stress.run(env_id, source, filt, periods=periods, seed=seed, backend=backend,
+                      keep_states=True).states[:periods]
+
+
+def time_calls(filt: Filter, seen: list, repeat: int,
+               engaged: Callable[[Filter], bool] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Per-call median ns over ``repeat`` passes of ``seen`` (the filter reset before each), and per call
+    whether ``engaged(filt)`` held after it (all False without a predicate)."""
+    perf = time.perf_counter_ns
+    out = np.empty((repeat, len(seen)))
+    flags = np.zeros(len(seen), dtype=bool)
+    for r in range(repeat):
+        filt.reset()
+        for k, (st, cmd) in enumerate(seen):
+            t0 = perf()
+            filt(st, cmd)
+            out[r, k] = perf() - t0
+            if engaged is not None:
+                flags[k] = engaged(filt)
+    return np.median(out, axis=0), flags

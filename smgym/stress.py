@@ -1,0 +1,76 @@
+"""Stress runs: a source drives an environment for a number of control periods under a filter, recorded.
+
+``run`` returns the ``Recording`` of every control period; ``promise`` checks it against the filter's own
+statement: a constraint beyond its chattering bound must be one the filter is stopping the command for, or
+one the applied motion does not drive further out (a task-point constraint the null space cannot move: the
+sliding-mode filter stops the arm only while the command worsens it, Sec. 4.4). Used by the adversarial tests
+and ``benchmarks/adversarial.py``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from .filters import Filter, PassThrough, make_filter
+from .filters.recording import Recording
+
+
+def run(env_id: str, source: str, filter: str | Filter = "sliding-mode", *, mode: str = "joint",
+        periods: int = 10_000, seed: int = 0, backend: str = "kinematic", keep_states: bool = False,
+        **params: Any) -> Recording:
+    """``source`` (a name in ``smgym.sources.SOURCES``) on ``env_id`` for at least ``periods`` control periods
+    (resetting at episode ends) under ``filter``: "none", "sliding-mode" or "cbf-qp" in ``mode`` with ``params``,
+    or a Filter object. ``keep_states`` keeps every (ArmState, command) for replay."""
+    from .sources import SOURCES
+    from .wrappers import SafetyFilter
+
+    env = gym.make(env_id, backend=backend)
+    base = env.unwrapped
+    if isinstance(filter, Filter):
+        inner = filter
+    elif filter == "none":
+        inner = PassThrough(base.n, base.N)
+    else:
+        if filter == "sliding-mode":
+            params["mode"] = mode
+        elif filter == "cbf-qp":
+            params.setdefault("task", "equality" if mode == "task" else "none")
+        inner = make_filter(filter, base.scenario, **params)
+    rec = Recording(inner, base.v_max, keep_states=keep_states)
+    env = SafetyFilter(env, rec)
+    policy = SOURCES[source](env)
+    obs, _ = env.reset(seed=seed)
+    while len(rec.sigma) < periods:
+        obs, _, terminated, truncated, _ = env.step(policy.predict(obs)[0])
+        if terminated or truncated:
+            obs, _ = env.reset()
+    env.close()
+    return rec
+
+
+def promise(rec: Recording, bound: np.ndarray | None = None) -> dict:
+    """Check a recording against ``bound`` (N,) (default: the filter's own ``chattering_bound``).
+
+    Returns: periods; max_violation (the largest sigma, or 0); max_ratio (max sigma_i / bound_i); over (periods
+    with some sigma_i > bound_i); over_running (those the filter did not stop); broken (periods with a
+    constraint beyond its bound, not stopped, and driven further out: the promise broken); stopped (share of
+    periods with the command dropped); stopped_speed (the largest |q_dot| applied while stopped, rad/s).
+    """
+    sigma, rate = np.array(rec.sigma), np.array(rec.rate)
+    stopped, speed = np.array(rec.stopped, dtype=bool), np.array(rec.speed)
+    bound = rec.chattering_bound if bound is None else np.asarray(bound, dtype=float)
+    over = sigma > bound
+    running = over & ~stopped[:, None]
+    return {
+        "periods": int(sigma.shape[0]),
+        "max_violation": max(0.0, float(sigma.max())),
+        "max_ratio": float((sigma / bound).max()),
+        "over": int(over.any(axis=1).sum()),
+        "over_running": int(running.any(axis=1).sum()),
+        "broken": int((running & (rate > 0.0)).any(axis=1).sum()),
+        "stopped": float(stopped.mean()),
+        "stopped_speed": float(speed[stopped].max(initial=0.0)),
+    }
