@@ -2,8 +2,9 @@
 
 ``run`` returns the ``Recording`` of every control period; ``promise`` checks it against the filter's own
 statement: a constraint beyond its chattering bound must be one the filter is stopping the command for, or
-one the applied motion does not drive further out (a task-point constraint the null space cannot move: the
-sliding-mode filter stops the arm only while the command worsens it, Sec. 4.4). Used by the adversarial tests
+one the applied motion does not drive further out (the sliding-mode filter stops the command only while it
+worsens such a constraint: its guard for supervised rows, Sec. 4.4 for a task-point row the null space cannot
+move). Used by the adversarial tests
 and ``benchmarks/adversarial.py``.
 """
 

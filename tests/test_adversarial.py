@@ -7,8 +7,9 @@ and the joint velocity applied (clipped to v_max, as the environment does). The 
 by period (``smgym.stress.promise``):
 
 - a constraint beyond its stated chattering bound (51) is one the filter is blocking for (the command dropped),
-  or one the applied motion does not drive further out (a task-point constraint the null space cannot move: the
-  filter stops the arm only while the command worsens it, Sec. 4.4);
+  or one the applied motion does not drive further out (the filter stops the command only while it worsens a
+  constraint beyond its bound: the guard for supervised rows, Sec. 4.4 for a task-point row the null space cannot
+  move), and no constraint gets further than OVERSHOOT bounds;
 - while it blocks, the command is dropped: the arm moves only by the correction B b_SM, |q_dot| <= u_plus
   (0 for a non-transversal block).
 
@@ -27,21 +28,25 @@ PERIODS = 10_000
 ADVERSARIES = ("random", "push", "greedy")
 
 
+#: how far beyond its bound a stopped constraint may get: the bound is crossed within one period, and the stopped
+#: arm then moves by the correction alone while b_SM turns round (measured worst 1.39, on Planar6R-Track)
+OVERSHOOT = 2.0
+
+
 def check(rec) -> dict:
     r = stress.promise(rec)
     assert r["periods"] >= PERIODS
     assert r["broken"] == 0, r
     assert r["stopped_speed"] <= rec.inner.supervisor.u_plus * (1 + 1e-9), r  # stopped: the correction alone
+    assert r["max_ratio"] < OVERSHOOT, r
     return r
 
 
 @pytest.mark.parametrize("source", ADVERSARIES)
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_adversaries_in_joint_mode_keep_the_bound_or_are_blocked(env_id, source):
-    """Joint mode (B = I), the form for sources that know no task: every row the arm can move is transversal, so
-    beyond the bound means blocked."""
-    r = check(stress.run(env_id, source, mode="joint", periods=PERIODS))
-    assert r["over_running"] == 0, r
+    """Joint mode (B = I), the form for sources that know no task: every row the arm can move is transversal."""
+    check(stress.run(env_id, source, mode="joint", periods=PERIODS))
 
 
 @pytest.mark.parametrize("source", ADVERSARIES)

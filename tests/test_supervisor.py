@@ -269,8 +269,8 @@ def test_repeated_unfulfilment_stops_the_task_and_keeps_the_constraint_bounded()
 def test_the_guard_stops_the_task_while_a_constraint_is_beyond_its_bound():
     """block_violation (beyond the paper): u_plus far too small, repeated blocking out of reach (block_time
     100 s). Without the guard the limit is overrun by far more than (51); with it, sigma exceeds (51) only at
-    samples reported as blocked, where the command is dropped (q_dot = b_SM, |q_dot| <= u_plus), and the task
-    runs again once sigma is back."""
+    samples reported as blocked (the command dropped, q_dot = b_SM), and the task runs again once sigma is
+    back."""
     limit = JointRange(["q1"], 0.0, 1.0)
     cmd, u_plus = [2.0, 0.0, 0.0], 0.2
     bound = TS * ALPHA * K * u_plus  # eq. (51)

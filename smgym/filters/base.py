@@ -48,7 +48,8 @@ class Filter:
         name: the filter's registry name.
         n: number of joints; N: number of constraints.
         chattering_bound: the largest sigma (N,) the filter promises to keep (inf where it promises nothing).
-        interventions: calls so far whose returned velocity or time-scale differed from the command's.
+        interventions: calls whose returned velocity or time-scale differed from the command's (since construction;
+            a filter may zero it at reset; ``SafetyFilter`` counts per step either way).
         stops: calls since the last reset that dropped the command to keep the constraints (the sliding-mode
             filter's blocking, the QP's fallback to a stop).
     """

@@ -43,6 +43,7 @@ class Recording(Filter):
 
     def reset(self) -> None:
         self.inner.reset()
+        self.interventions, self.stops = self.inner.interventions, self.inner.stops
 
     def __call__(self, state: ArmState, qdot_cmd: np.ndarray) -> tuple[np.ndarray, float]:
         before = self.inner.stops

@@ -31,12 +31,14 @@ class SlidingModeFilter(Filter):
             (the per-step lower bound u^phi of (37), in the diagnostics as ``u_lower``) is off unless set.
 
     The filter's promise (``chattering_bound``) is eq. (51) for every supervised constraint: sigma_i stays below
-    Ts alpha K_i u_plus, or the filter reports blocking (``diagnostics()["blocked"]``) and drops the command.
+    Ts alpha K_i u_plus, or the filter reports blocking (``diagnostics()["blocked"]``) and drops the command, or
+    the applied motion is already bringing sigma_i back.
     The paper's supervisor keeps that promise only while u_plus exceeds the bound (37) or f_AR scales the command
     down in time; a source that knows nothing of the constraints (an RL policy at full speed, an adversary) can
     outrun both. So the filter arms the guard ``block_violation`` (default 1.0, unless the scenario sets it;
-    pass ``block_violation=None`` for the paper's supervisor): while a transversal constraint is beyond
-    block_violation times its bound, the task is stopped and only the correction B b_SM moves the arm.
+    pass ``block_violation=None`` for the paper's supervisor): a transversal constraint beyond block_violation
+    times its bound counts as active, and while the command still drives it out the task is stopped and only the
+    correction B b_SM moves the arm.
     """
 
     name = "sliding-mode"

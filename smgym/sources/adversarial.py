@@ -10,7 +10,9 @@ They know the scenario's constraints and nothing of its task, and they always mo
   box), each scored with the true kinematics at q + h v_max a (h the agent step, s); the best is then refined by
   flipping one joint at a time while that raises the score (the kinematics are not linear over h).
 
-Unlike the other sources, ``UniformRandom`` is stochastic (its own generator, reseeded by ``seed``).
+Unlike the other sources, ``UniformRandom`` is stochastic (its own generator, reseeded by ``seed``). ``Push`` and
+``Greedy`` evaluate the constraints at t = 0 (the observation has no clock; the shipped scenarios have no moving
+constraints), like ``PotentialField``.
 """
 
 from __future__ import annotations

@@ -31,7 +31,8 @@ class SupervisorParams:
         block_violation: a guard beyond the paper (None, the default, is the paper's supervisor): while a
             supervised (transversal) constraint's sigma exceeds block_violation times its chattering bound (51),
             the sliding mode has been lost (u_plus too small for the command, faster than f_AR could scale it
-            down), so the task is stopped as in repeated blocking (Sec. 4.4: q_dot = B b_SM) until it is back.
+            down): the constraint counts as active whatever its phi, and while the commanded motion still drives it
+            out the task is stopped as in repeated blocking (Sec. 4.4: q_dot = B b_SM).
         initial: "raise" refuses an initial state outside Phi; "reach" drives it in (footnote 4).
         initial_tol: sigma above this counts as outside at the first step (round-off on a boundary is not).
         report_bound: estimate the lower bound u^phi of (34)/(37), and the active set's smallest singular value,

@@ -7,7 +7,8 @@ b_SM <- b_SM + Ts alpha (u - b_SM)                eq. (40), Euler
 
 Beyond the paper, optional (``SupervisorParams.block_violation``, the environments' filter arms it): a transversal
 constraint whose sigma exceeds block_violation times its chattering bound (51) counts as active whatever its phi,
-and the task is stopped (q_dot = B b_SM, reported as blocked = "violation") until it is back within the bound.
+and while the commanded motion still drives it out the task is stopped (q_dot = B b_SM, reported as
+blocked = "violation", which takes precedence over "repeated").
 """
 
 from __future__ import annotations
@@ -202,8 +203,8 @@ class SlidingModeSupervisor:
                 if self._blocking.non_transversal(unsupervised, sigma, sdot):
                     stop = "non-transversal"
                 idx, GB, G = idx[ok], GB[ok], G[ok][:, ok]
-            if over and self._over[idx].any():  # a transversal constraint is beyond the guard: the sliding mode
-                stop = stop or "violation"  # is lost; stop the task until it is back
+            if over and (self._over[idx] & (sdot[idx] > 0.0)).any():  # a transversal constraint beyond the guard,
+                stop = stop or "violation"  # still driven out: the sliding mode is lost; stop the task
             if idx.size == 1:  # one active constraint: eqs. (36), (35), (25) all give d = -L (eq. 22)
                 active[idx] = True
                 i = int(idx[0])
@@ -227,7 +228,7 @@ class SlidingModeSupervisor:
         repeated = self._ar.update(active, idx)  # Sec. 4.3
         if self._reaching and not idx.size:
             self._reaching = False
-        if self._blocking.repeated(repeated, armed=not self._reaching) and stop in (None, "violation"):
+        if self._blocking.repeated(repeated, armed=not self._reaching) and stop is None:
             stop = "repeated"
         if stop == "non-transversal":  # Sec. 4.4: nothing in the null space helps; stop the arm
             qdot = np.zeros(n)
