@@ -28,6 +28,9 @@ bench: setup
 	$(BIN)/python benchmarks/supervisor_speed.py
 	$(BIN)/python benchmarks/env_speed.py
 	$(BIN)/python benchmarks/backend_agreement.py
+	$(BIN)/python benchmarks/filter_speed.py
+	$(BIN)/python benchmarks/adversarial.py
+	MPLBACKEND=Agg $(BIN)/python benchmarks/comparison.py
 
 lint: setup
 	$(BIN)/ruff check smgym tests benchmarks baselines

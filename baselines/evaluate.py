@@ -35,6 +35,8 @@ def load_policy(spec: str, env: gym.Env):
     import torch
     from stable_baselines3 import PPO, SAC
 
+    torch.set_num_threads(1)  # small MLPs: threads only contend with the simulation on a small machine
+
     meta = json.loads((run / "config.json").read_text())
     cfg = meta["config"]
     algo = {"ppo": PPO, "sac": SAC}[cfg["algo"]]
