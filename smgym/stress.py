@@ -15,7 +15,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from .filters import Filter, PassThrough, make_filter
+from .filters import Filter
 from .filters.recording import Recording
 
 
@@ -26,21 +26,11 @@ def run(env_id: str, source: str, filter: str | Filter = "sliding-mode", *, mode
     (resetting at episode ends) under ``filter``: "none", "sliding-mode" or "cbf-qp" in ``mode`` with ``params``,
     or a Filter object. ``keep_states`` keeps every (ArmState, command) for replay."""
     from .sources import SOURCES
-    from .wrappers import SafetyFilter
+    from .wrappers.safety_filter import SafetyFilter, filter_for
 
     env = gym.make(env_id, backend=backend)
     base = env.unwrapped
-    if isinstance(filter, Filter):
-        inner = filter
-    elif filter == "none":
-        inner = PassThrough(base.n, base.N)
-    else:
-        if filter == "sliding-mode":
-            params["mode"] = mode
-        elif filter == "cbf-qp":
-            params.setdefault("task", "equality" if mode == "task" else "none")
-        inner = make_filter(filter, base.scenario, **params)
-    rec = Recording(inner, base.v_max, keep_states=keep_states)
+    rec = Recording(filter_for(base.scenario, filter, mode, **params), base.v_max, keep_states=keep_states)
     env = SafetyFilter(env, rec)
     policy = SOURCES[source](env)
     obs, _ = env.reset(seed=seed)

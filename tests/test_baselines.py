@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
@@ -12,18 +11,11 @@ import pytest
 TRAIN = Path(__file__).resolve().parents[1] / "baselines" / "train.py"
 
 
-def _train_module():
-    spec = importlib.util.spec_from_file_location("smgym_baselines_train", TRAIN)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def test_ppo_learns_a_few_thousand_steps_with_the_filter_in_the_loop(tmp_path):
+def test_ppo_learns_a_few_thousand_steps_with_the_filter_in_the_loop(tmp_path, baselines_script):
     torch = pytest.importorskip("torch")
     from stable_baselines3 import PPO
 
-    train = _train_module()
+    train = baselines_script("train")
     cfg = train.load_config(TRAIN.parent / "configs" / "planar6r-reach-ppo.toml")
     cfg["algo_kwargs"] = {**cfg["algo_kwargs"], "n_steps": 512}
     meta = train.train(cfg, safe=True, seed=0, out=tmp_path, steps=2048)
@@ -45,8 +37,8 @@ def test_ppo_learns_a_few_thousand_steps_with_the_filter_in_the_loop(tmp_path):
     assert env.action_space.contains(action)
 
 
-def test_config_errors_name_the_problem(tmp_path):
-    train = _train_module()
+def test_config_errors_name_the_problem(tmp_path, baselines_script):
+    train = baselines_script("train")
     bad = tmp_path / "bad.toml"
     bad.write_text('env = "smgym/Planar6R-Reach-v0"\nalgo = "dqn"\nsteps = 10\n')
     with pytest.raises(ValueError, match=r"unknown algo 'dqn'; valid algos are \['ppo', 'sac'\]"):

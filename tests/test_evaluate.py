@@ -2,26 +2,14 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import gymnasium as gym
 import pytest
 
 import smgym  # noqa: F401
 
-EVALUATE = Path(__file__).resolve().parents[1] / "baselines" / "evaluate.py"
 
-
-def _module():
-    spec = importlib.util.spec_from_file_location("smgym_baselines_evaluate", EVALUATE)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def test_sources_under_each_filter_report_the_table_columns():
-    ev = _module()
+def test_sources_under_each_filter_report_the_table_columns(baselines_script):
+    ev = baselines_script("evaluate")
     rows = {f: ev.evaluate("smgym/Planar6R-Reach-v0", "source:pseudo-inverse", f, 1, 0, {"backend": "kinematic"})
             for f in ("none", "sliding-mode", "cbf-qp")}
     for r in rows.values():
@@ -30,8 +18,8 @@ def test_sources_under_each_filter_report_the_table_columns():
     assert rows["none"]["filter_us"] == 0.0 and rows["cbf-qp"]["filter_us"] > 0.0
 
 
-def test_bad_policies_are_refused_before_the_first_step(tmp_path):
-    ev = _module()
+def test_bad_policies_are_refused_before_the_first_step(tmp_path, baselines_script):
+    ev = baselines_script("evaluate")
     env = gym.make("smgym/Planar6R-Reach-v0", backend="kinematic")
     with pytest.raises(ValueError, match="valid sources are"):
         ev.load_policy("source:oracle", env)

@@ -17,6 +17,19 @@ from ..filters import Filter, make_filter
 MODES = ("task", "joint")
 
 
+def filter_for(scenario, filter: str | Filter = "sliding-mode", mode: str = "task", **params: Any) -> Filter:
+    """The filter ``SafetyFilter`` installs: a Filter object as it is, or one made by name for ``mode`` (the
+    sliding-mode filter gets the mode; the QP keeps the task as equality rows in task mode, ignores it in joint
+    mode, unless ``task`` is given)."""
+    if mode not in MODES:
+        raise ValueError(f"unknown mode {mode!r}; valid modes are {list(MODES)}")
+    if filter == "sliding-mode":
+        params["mode"] = mode
+    elif filter == "cbf-qp":
+        params.setdefault("task", "equality" if mode == "task" else "none")
+    return make_filter(filter, scenario, **params)
+
+
 class SafetyFilter(gym.Wrapper):
     """Filter every control period of an smgym environment.
 
@@ -45,14 +58,9 @@ class SafetyFilter(gym.Wrapper):
         if not (hasattr(base, "set_filter") and hasattr(base, "constraints") and hasattr(base, "scenario")):
             raise TypeError(f"SafetyFilter needs an smgym environment (gym.make('smgym/...')) with a constraint "
                             f"interface; {type(base).__name__} has none")
-        if mode not in MODES:
-            raise ValueError(f"unknown mode {mode!r}; valid modes are {list(MODES)}")
+        made = filter_for(base.scenario, filter, mode, **params)
         super().__init__(env)
-        if filter == "sliding-mode":
-            params["mode"] = mode
-        elif filter == "cbf-qp":  # the QP keeps the task as equality rows, or ignores it
-            params.setdefault("task", "equality" if mode == "task" else "none")
-        self.filter = base.set_filter(make_filter(filter, base.scenario, **params))
+        self.filter = base.set_filter(made)
         self.mode = mode
         self._count = 0
 
