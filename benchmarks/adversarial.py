@@ -5,7 +5,9 @@ control periods under the sliding-mode filter (``smgym.stress.run``, kinematic b
 unfiltered. Reported (``smgym.stress.promise``): the largest sigma / chattering bound (51) over all constraints,
 the largest sigma, the share of periods with the command stopped, the periods beyond the bound while the command
 ran (allowed only for rows the filter cannot move and that are not being driven out), the periods where the
-promise broke (must be 0), and the unfiltered source's largest sigma / bound.
+promise broke (must be 0), and the unfiltered source's largest sigma / bound. A second table runs ``greedy`` on
+PyBullet (joint mode) and counts the broken periods twice: judged by the motion the filter commanded, and by the
+motion the torque-limited motors delivered (measured at the next period).
 
     .venv/bin/python benchmarks/adversarial.py [--periods 10000]
 
@@ -46,6 +48,16 @@ def main() -> None:
                         f"{raw['max_ratio']:.0f} |")
                 lines.append(line)
                 print(line, flush=True)
+    lines += ["", "greedy on PyBullet, joint mode:", "",
+              "| env | max σ / bound | stopped | broken (commanded motion) | broken (measured motion) |",
+              "|---|---|---|---|---|"]
+    print("\n".join(lines[-5:]), flush=True)
+    for env_id in ENV_IDS:
+        rec = stress.run(env_id, "greedy", mode="joint", periods=args.periods, backend="pybullet")
+        r, c = stress.promise(rec), stress.promise(rec, motion="commanded")
+        line = f"| {env_id} | {r['max_ratio']:.2f} | {100 * r['stopped']:.1f} % | {c['broken']} | {r['broken']} |"
+        lines.append(line)
+        print(line, flush=True)
     OUT.write_text("\n".join(lines) + "\n")
 
 

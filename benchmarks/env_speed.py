@@ -42,9 +42,9 @@ def measure(env_id: str, backend: str, filt: str, seconds: float, workload: str 
     filter_us = []
     start = time.perf_counter()
     while time.perf_counter() - start < seconds:
-        before = env._step
+        before = env.elapsed_steps
         obs, _, terminated, truncated, info = env.step(act())
-        steps += env._step - before
+        steps += env.elapsed_steps - before
         agent_steps += 1
         filter_us.append(info["filter"]["us_per_step"])
         if terminated or truncated:

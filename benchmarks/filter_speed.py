@@ -38,7 +38,7 @@ def make(name: str, scenario, mode: str):
 
 def engaged(f) -> bool:
     if isinstance(f, SlidingModeFilter):
-        return f.supervisor.info.active.any() or f.supervisor._b.peak != 0.0
+        return f.supervisor.info.active.any() or not f.supervisor.idle
     return f.status != "unconstrained"
 
 

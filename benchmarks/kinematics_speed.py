@@ -169,14 +169,14 @@ class OldSet:
     def __init__(self, cs: ConstraintSet):
         self.size, self.n = cs.size, cs.robot.n
         self.groups = [OLD_KINDS[type(g)](g, cs.robot) for g in cs.groups]
-        self._slices = list(cs._slices)
+        self.slices = list(cs.slices)
 
     def evaluate(self, kin, t: float = 0.0):
         N = self.size
         sigma = np.empty(N)
         grad = np.empty((N, self.n))
         dsdt = np.zeros(N)
-        for g, s in zip(self.groups, self._slices):
+        for g, s in zip(self.groups, self.slices):
             g.evaluate(kin, t, sigma[s], grad[s], dsdt[s])
         return sigma, grad, dsdt
 
@@ -190,7 +190,7 @@ def moving_copy(cs: ConstraintSet, rng: np.random.Generator) -> ConstraintSet:
                       omega=rng.uniform(0.5, 5.0, k), phase=rng.uniform(-np.pi, np.pi, k), count=k)
 
     out = []
-    for g, s in zip(cs.groups, cs._slices):
+    for g, s in zip(cs.groups, cs.slices):
         k, K = len(g), cs.K[s]
         if isinstance(g, HalfSpace):
             out.append(HalfSpace(g.points, g.normal, g.offset, names=g.names, K=K, motion=motion(k)))

@@ -22,7 +22,7 @@ class Trace:
     t [k] s, q [k, n] rad, lam [k], p and p_ref [k, m] m, sigma and phi [k, N], active [k, N] bool,
     f_ar [k], b_norm [k] = ||b_SM||, u_lower [k], sv_min [k], blocked [k] bool, unsupervised [k, N] bool,
     drive [k, N] = nabla sigma^T q_dot_cmd (how fast the full-rate task pushes each constraint, 1/s),
-    sup_ns [k]: wall time of each supervisor call.
+    fallback [k] bool: the qp law fell back to eq. (35), sup_ns [k]: wall time of each supervisor call.
     """
 
     scenario: Scenario
@@ -43,6 +43,7 @@ class Trace:
     blocked: np.ndarray
     unsupervised: np.ndarray
     drive: np.ndarray
+    fallback: np.ndarray
     sup_ns: np.ndarray
     completed: bool
     wall_s: float
@@ -61,6 +62,9 @@ class ControlLoop:
 
     def __init__(self, scenario: Scenario, filter: str = "sliding-mode", law: str | None = None):
         sc = scenario
+        if sc.reference is None:
+            raise ValueError(f"scenario {sc.name} has no [reference] path (a reach task): the case study loop tracks "
+                             "a reference; run reach tasks as environments")
         self.robot, self.task, self.constraints = sc.robot, sc.task, sc.constraints
         self.reference, self.controller, self.resolve = sc.reference, sc.controller, sc.resolver
         self.supervisor = sc.make_filter(filter, law)
@@ -94,7 +98,8 @@ def run(scenario: Scenario, filter: str = "sliding-mode", law: str | None = None
         "p_ref": np.empty((cap, m)), "sigma": np.empty((cap, N)), "phi": np.empty((cap, N)),
         "active": np.zeros((cap, N), bool), "f_ar": np.empty(cap), "b_norm": np.empty(cap),
         "u_lower": np.empty(cap), "sv_min": np.empty(cap), "blocked": np.zeros(cap, bool),
-        "unsupervised": np.zeros((cap, N), bool), "drive": np.empty((cap, N)), "sup_ns": np.empty(cap, dtype=np.int64),
+        "unsupervised": np.zeros((cap, N), bool), "drive": np.empty((cap, N)), "fallback": np.zeros(cap, bool),
+        "sup_ns": np.empty(cap, dtype=np.int64),
     }
     sim = KinematicSimulator(sc.q0, Ts)
     lam = 0.0
@@ -112,6 +117,7 @@ def run(scenario: Scenario, filter: str = "sliding-mode", law: str | None = None
         rec["u_lower"][k], rec["sv_min"][k], rec["blocked"][k] = info.u_lower, info.sv_min, info.blocked is not None
         rec["unsupervised"][k, info.unsupervised] = True
         rec["drive"][k] = ev.grad @ loop.qdot_cmd
+        rec["fallback"][k] = info.fallback
         k += 1
         if lam >= sc.reference.lambda_end:
             completed = True

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -22,28 +23,35 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--law", choices=LAWS, default=None, help="switching law: eq. (36), (35) or (25)")
     run.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
                      help="override a scenario value, e.g. --set supervisor.u_plus=2 or --set u_plus=2")
-    run.add_argument("--json", metavar="FILE", type=Path, help="write the summary as JSON")
+    run.add_argument("--json", metavar="FILE", type=Path,
+                     help="write the summary as JSON (the same on every machine; --timing adds wall-clock figures)")
+    run.add_argument("--timing", action="store_true",
+                     help="add the machine-dependent timings (supervisor us per step, wall time) to the JSON")
     run.add_argument("--plot", metavar="FILE.png", type=Path, help="draw the paper's figures for this run")
     run.add_argument("--gif", metavar="FILE.gif", type=Path,
                      help="write an animation of the run (PyBullet TinyRenderer, real time)")
     run.add_argument("--fps", type=float, default=20.0, help="frames per simulated second of the --gif (20)")
-    sub.add_parser("list", help="list the scenarios that can be run by name, and the Gymnasium ids")
+    sub.add_parser("list", help="list the scenarios (and which `smgym run` accepts) and the Gymnasium ids")
     urdf = sub.add_parser("urdf", help="write the URDF of a scenario's robot (generated for planar / puma560)")
     urdf.add_argument("scenario", help="a scenario name or path")
     urdf.add_argument("output", type=Path, help="the .urdf file to write")
     return ap
 
 
-def _print_summary(s: dict) -> None:
+def _print_summary(s: dict, timing: dict) -> None:
     print(f"{s['scenario']}: filter={s['filter']} law={s['law']}")
+    for note in s["notes"]:
+        print(f"  note: {note}")
     done = "finished" if s["completed"] else f"NOT finished (lambda = {s['lambda_final']:.3f})"
-    print(f"  path {done} in {s['duration_s']:.3f} s simulated, {s['steps']} steps, {s['wall_s']:.2f} s wall")
+    print(f"  path {done} in {s['duration_s']:.3f} s simulated, {s['steps']} steps, {timing['wall_s']:.2f} s wall")
     print(f"  tracking error after 0.5 s: rms {s['tracking_rms']:.2e} m, max {s['tracking_max']:.2e} m, "
           f"final {s['tracking_final']:.2e} m")
     print(f"  min f_AR {s['min_f_ar']:.3f}, active {100 * s['active_fraction']:.1f}% of steps, "
           f"blocked {s['blocked']} ({s['blocked_steps']} steps), unsupervised {s['unsupervised'] or 'none'}")
     print(f"  max violation (supervised) {s['max_violation']:.2e}; "
-          f"supervisor {s['supervisor_us_per_step']:.1f} us/step")
+          f"supervisor {timing['supervisor_us_per_step']:.1f} us/step")
+    if s["law"] == "qp":
+        print(f"  qp law (eq. 25) infeasible, fell back to eq. (35): {s['law_fallbacks']} steps")
     bound = s["chattering_bound"]
     rows = [n for n, v in s["max_sigma"].items() if v > -0.05 or n in s["ever_active"]]
     if rows:
@@ -53,15 +61,47 @@ def _print_summary(s: dict) -> None:
             print(f"  {n:<12} {s['max_sigma'][n]:>11.2e} {bound[n]:>11.2e}{flag}")
 
 
+def _list() -> None:
+    from .envs import ENV_IDS
+
+    ids = {name: env_id for env_id, name in ENV_IDS.items()}
+    names = scenario.available()
+    width = max(map(len, names), default=0)
+    print("scenarios (run: `smgym run NAME` simulates its case study; env: a reach task, an environment only):")
+    for name in names:
+        kind = "run" if scenario.load(name).reference is not None else "env"
+        print(f"  {name:<{width}}  {kind}  {ids.get(name, '')}".rstrip())
+    print("Gymnasium ids (gym.make):")
+    for env_id, name in ENV_IDS.items():
+        print(f"  {env_id}  (scenario {name})")
+
+
+def _reach_error(sc) -> str:
+    from .envs import ENV_IDS
+
+    runnable = [n for n in scenario.available() if scenario.load(n).reference is not None]
+    env = next((f"; run it as the environment {i} (gym.make)" for i, n in ENV_IDS.items() if n == sc.name), "")
+    return (f"{sc.name} is a reach task (goals drawn at reset, no [reference] path to track): `smgym run` simulates "
+            f"tracking scenarios, {runnable}{env}")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """The ``smgym`` command; returns the exit code. A closed standard output (``smgym run ... | head``) ends it
+    quietly."""
+    try:
+        code = _main(argv)
+        sys.stdout.flush()  # inside the try: a pipe closed early fails here, not at the interpreter's exit
+        return code
+    except BrokenPipeError:
+        devnull = os.open(os.devnull, os.O_WRONLY)  # Python's own recipe: no second error when it flushes at exit
+        os.dup2(devnull, sys.stdout.fileno())
+        return 1
+
+
+def _main(argv: Sequence[str] | None) -> int:
     args = _parser().parse_args(argv)
     if args.command == "list":
-        from .envs import ENV_IDS
-
-        for name in scenario.available():
-            print(name)
-        for env_id, name in ENV_IDS.items():
-            print(f"{env_id}  (scenario {name})")
+        _list()
         return 0
     if args.command == "urdf":
         try:
@@ -75,15 +115,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     try:
         sc = scenario.load(args.scenario, args.set)
+        if sc.reference is None:
+            raise ValueError(_reach_error(sc))
         trace = casestudy.run(sc, args.filter, args.law)
     except ValueError as e:  # ScenarioError, InitialStateError and bad parameters
         print(f"smgym: error: {e}", file=sys.stderr)
         return 2
-    summary = metrics.summary(trace)
-    _print_summary(summary)
+    summary, timing = metrics.summary(trace), metrics.timing(trace)
+    _print_summary(summary, timing)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(summary, indent=2) + "\n")
+        data = {**summary, "timing": timing} if args.timing else summary
+        args.json.write_text(json.dumps(data, indent=2) + "\n")
         print(f"  wrote {args.json}")
     if args.plot:
         from .plotting import plot_trace

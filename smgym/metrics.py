@@ -16,7 +16,11 @@ def chattering_bound(trace: Trace) -> np.ndarray:
 
 
 def summary(trace: Trace) -> dict:
-    """The run's figures. ``max_violation`` covers supervised constraints only (those never unsupervised)."""
+    """The run's figures. ``max_violation`` covers supervised constraints only (those never unsupervised).
+
+    Every figure is a function of the scenario and the run alone (the same on every machine), so committed JSON
+    stays unchanged from run to run; the wall-clock figures are in ``timing``.
+    """
     sc = trace.scenario
     names = sc.constraints.names
     err = np.linalg.norm(trace.p_ref - trace.p, axis=1)
@@ -27,7 +31,6 @@ def summary(trace: Trace) -> dict:
     supervised = ~ever_unsup
     bound = chattering_bound(trace)
     violation = float(np.maximum(max_sigma[supervised], 0.0).max()) if supervised.any() else 0.0
-    sup_us = trace.sup_ns / 1000.0
     lower = trace.u_lower[trace.active.any(axis=1)]
     lower = lower[np.isfinite(lower)]
     return {
@@ -54,6 +57,12 @@ def summary(trace: Trace) -> dict:
         "u_plus": float(sc.supervisor.u_plus),
         "u_lower_median": float(np.median(lower)) if lower.size else 0.0,
         "u_lower_p99": float(np.percentile(lower, 99)) if lower.size else 0.0,
-        "supervisor_us_per_step": float(np.median(sup_us)),
-        "wall_s": float(trace.wall_s),
+        "law_fallbacks": int(trace.fallback.sum()),
+        "notes": list(sc.notes),
     }
+
+
+def timing(trace: Trace) -> dict:
+    """What the run cost on this machine: the supervisor's median wall time per call (us) and the run's wall
+    time (s). These differ between identical runs, so they are kept out of ``summary``."""
+    return {"supervisor_us_per_step": float(np.median(trace.sup_ns / 1000.0)), "wall_s": float(trace.wall_s)}

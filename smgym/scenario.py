@@ -13,9 +13,11 @@ import hashlib
 import math
 import operator
 import os
+import re
 import sys
 import tempfile
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -26,7 +28,7 @@ from .control import PATHS, KinematicController
 from .control.paths import Path as RefPath
 from .resolution import Resolver
 from .robots import JointLimits, Point, SerialChain, Task, from_urdf, planar, puma560
-from .supervisor import NoFilter, SlidingModeSupervisor, SupervisorParams
+from .supervisor import INITIAL, LAWS, NoFilter, SlidingModeSupervisor, SupervisorParams, check_filter
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -44,6 +46,21 @@ class UnknownSetting(ScenarioError):
     def __init__(self, message: str, key: str):
         super().__init__(message)
         self.key = key
+
+
+class UnknownKeys(ScenarioError):
+    """A table with keys the loader does not read: ``where`` (the table, "supervisor", "constraints[0]"), the
+    ``keys`` it does not know and the ``valid`` ones (both as dotted keys)."""
+
+    def __init__(self, message: str, where: str, keys: list[str], valid: list[str]):
+        super().__init__(message)
+        self.where, self.keys, self.valid = where, keys, valid
+
+
+def _dotted(where: str, key: str) -> str:
+    """The dotted key of ``key`` in table ``where`` ("constraints[0]", "K" -> "constraints.0.K")."""
+    prefix = re.sub(r"\[(\d+)\]", r".\1", where)
+    return key if prefix == "scenario" else f"{prefix}.{key}"
 
 
 # ---------------------------------------------------------------------------------------------- locating
@@ -95,8 +112,25 @@ def _expr(node: ast.AST) -> float:
     raise ValueError
 
 
+@contextmanager
+def _wrapped(prefix: str) -> Iterator[None]:
+    """Turn a ValueError raised inside into one ScenarioError prefixed ``prefix``; a ScenarioError (already
+    naming its file and key) passes through as it is."""
+    try:
+        yield
+    except ScenarioError:
+        raise
+    except ValueError as e:
+        raise ScenarioError(f"{prefix}: {e}") from None
+
+
 class _Reader:
-    """Typed access to one table of a scenario, with errors that name the file and key."""
+    """Typed access to one table of a scenario, with errors that name the file and key.
+
+    Every number can be range-checked where it is read (``gt``, ``ge``: strict and non-strict lower bounds, ``le``
+    an upper one; ``integer``), so a bad value is reported under its own key
+    (``simulation.t_max: must be > 0, got -1``).
+    """
 
     def __init__(self, table: Mapping, where: str, file: str):
         if not isinstance(table, Mapping):
@@ -106,6 +140,11 @@ class _Reader:
 
     def err(self, key: str, msg: str) -> ScenarioError:
         return ScenarioError(f"{self.file}: {self.where}.{key}: {msg}")
+
+    def building(self, key: str | None = None):
+        """A context in which a ValueError of an object built from this table becomes one ScenarioError, under
+        ``key`` if given (else the table); a ScenarioError raised while reading passes through (no second prefix)."""
+        return _wrapped(f"{self.file}: {self.where}.{key}" if key is not None else f"{self.file}: [{self.where}]")
 
     def has(self, key: str) -> bool:
         return key in self.table
@@ -118,9 +157,14 @@ class _Reader:
             return default
         return self.table[key]
 
-    def num(self, key: str, default=...) -> float:
+    def num(self, key: str, default=..., *, gt: float | None = None, ge: float | None = None,
+            le: float | None = None, integer: bool = False) -> float | None:
         v = self.raw(key, default)
-        return v if v is None else self.to_num(key, v)
+        if v is None:
+            return None
+        x = self.to_num(key, v)
+        self._check(key, np.array([x]), gt, ge, le, integer, f"{x:g}")
+        return x
 
     def to_num(self, key: str, v) -> float:
         if isinstance(v, bool):
@@ -138,7 +182,8 @@ class _Reader:
             raise self.err(key, f"must be finite, got {v!r}")
         return x
 
-    def vec(self, key: str, length: int | None = None, default=...) -> np.ndarray | None:
+    def vec(self, key: str, length: int | None = None, default=..., *, gt: float | None = None,
+            ge: float | None = None) -> np.ndarray | None:
         v = self.raw(key, default)
         if v is None:
             return None
@@ -147,7 +192,18 @@ class _Reader:
         out = np.array([self.to_num(key, x) for x in v])
         if length is not None and out.shape != (length,):
             raise self.err(key, f"expected {length} numbers, got {len(out)}")
+        self._check(key, out, gt, ge, None, False, out.tolist())
         return out
+
+    def _check(self, key: str, x: np.ndarray, gt, ge, le, integer: bool, shown) -> None:
+        if gt is not None and not np.all(x > gt):
+            raise self.err(key, f"must be > {gt:g}, got {shown}")
+        if ge is not None and not np.all(x >= ge):
+            raise self.err(key, f"must be >= {ge:g}, got {shown}")
+        if le is not None and not np.all(x <= le):
+            raise self.err(key, f"must be <= {le:g}, got {shown}")
+        if integer and not np.all(x == np.round(x)):
+            raise self.err(key, f"must be an integer, got {shown}")
 
     def text(self, key: str, default=..., choices: Iterable[str] | None = None) -> str:
         v = self.raw(key, default)
@@ -170,8 +226,9 @@ class _Reader:
     def done(self) -> None:
         extra = sorted(set(self.table) - self.used)
         if extra:
-            raise ScenarioError(f"{self.file}: [{self.where}] has unknown keys {extra}; valid keys are "
-                                f"{sorted(self.used)}")
+            raise UnknownKeys(f"{self.file}: [{self.where}] has unknown keys {extra}; valid keys are "
+                              f"{sorted(self.used)}", self.where, [_dotted(self.where, k) for k in extra],
+                              sorted(_dotted(self.where, k) for k in self.used))
 
 
 # ---------------------------------------------------------------------------------------------- scenario
@@ -232,6 +289,7 @@ class Scenario:
     render: dict = field(default_factory=dict)
     urdf: Path | None = None
     fixed_joints: dict = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)  # what loading changed beyond the file (dropped checks)
 
     def urdf_path(self) -> Path:
         """The robot's URDF: the scenario's file, or one generated from the model's parameters (cached)."""
@@ -268,7 +326,7 @@ class Scenario:
         params = self.supervisor
         if law is not None and law != params.law:
             params = SupervisorParams(**{**params.__dict__, "law": law})
-        return SlidingModeSupervisor(self.constraints.K, self.robot.n, params)
+        return SlidingModeSupervisor(self.constraints.K, self.robot.n, params, names=self.constraints.names)
 
     def initial_error(self) -> np.ndarray:
         """e_p(0) = p_ref(0) - p(q0) implied by q0 (Sec. 6.1's sign convention)."""
@@ -276,24 +334,42 @@ class Scenario:
         return p_ref - self.task.position(self.robot.forward(self.q0))
 
 
-SECTIONS = ("name", "title", "description", "robot", "task", "reference", "controller", "supervisor",
-            "resolution", "simulation", "constraints", "plot", "env", "goal", "render")
-
-
 def load(name_or_path: str | os.PathLike, overrides: Mapping[str, object] | Iterable[str] | None = None) -> Scenario:
-    """Load a scenario by name or path; ``overrides`` are dotted keys ("supervisor.u_plus") or KEY=VALUE."""
+    """Load a scenario by name or path; ``overrides`` are dotted keys ("supervisor.u_plus") or KEY=VALUE.
+
+    An override of the initial configuration (``q0``) drops the file's ``ep0`` check, which ties the paper's
+    e_p(0) to the file's own q0; ``Scenario.notes`` says so.
+    """
     file = locate(name_or_path)
     try:
         with open(file, "rb") as fh:
             raw = tomllib.load(fh)
     except tomllib.TOMLDecodeError as e:
         raise ScenarioError(f"{file}: not valid TOML: {e}") from None
-    if overrides:
-        raw = apply_overrides(raw, overrides, str(file))
-    return build(raw, file)
+    notes = []
+    if not overrides:
+        return build(raw, file, notes)
+    pairs = parse_overrides(overrides)
+    given = raw
+    raw = apply_overrides(raw, pairs, str(file), new_keys=True)
+    dotted = {_ALIASES.get(k, k): k for k in pairs}
+    sim = raw.get("simulation")
+    if "simulation.q0" in dotted and "simulation.ep0" not in dotted and isinstance(sim, dict) and "ep0" in sim:
+        del sim["ep0"]
+        sim.pop("ep0_tolerance", None)
+        notes.append("simulation.q0 is overridden, so the file's ep0 check (the paper's e_p(0) for its own q0) "
+                     "is dropped")
+    try:
+        return build(raw, file, notes)
+    except UnknownKeys as e:  # an override added a key the loader does not read: name it as the user gave it
+        for key in e.keys:
+            if key in dotted:
+                raise UnknownSetting(f"{file}: --set {dotted[key]}: unknown key; valid keys are "
+                                     f"{sorted(set(e.valid) | set(_valid_keys(given)))}", dotted[key]) from None
+        raise
 
 
-def build(raw: dict, file: Path) -> Scenario:
+def build(raw: dict, file: Path, notes: Iterable[str] = ()) -> Scenario:
     """Build a scenario from its parsed TOML ``raw``."""
     fname = str(file)
     top = _Reader(raw, "scenario", fname)
@@ -302,42 +378,29 @@ def build(raw: dict, file: Path) -> Scenario:
     top.text("description", "")
     robot, urdf, fixed = _robot(_Reader(top.raw("robot"), "robot", fname), file)
     task_r = _Reader(top.raw("task"), "task", fname)
-    try:
-        task = Task.of(robot, task_r.raw("point"), task_r.texts("axes"))
-    except ValueError as e:
-        raise task_r.err("point", str(e)) from None
+    point, axes = task_r.raw("point"), task_r.texts("axes")
+    with task_r.building():
+        task = Task.of(robot, point, axes)
     task_r.done()
 
     sim = _Reader(top.raw("simulation"), "simulation", fname)
-    Ts = sim.num("Ts")
+    Ts = sim.num("Ts", gt=0)
     q0 = sim.vec("q0", robot.n)
     ep0 = sim.vec("ep0", task.m, default=None)
-    ep0_tol = sim.num("ep0_tolerance", 1e-3)
-    t_max = sim.num("t_max")
+    ep0_tol = sim.num("ep0_tolerance", 1e-3, gt=0)
+    t_max = sim.num("t_max", gt=0)
+    if t_max < Ts:
+        raise sim.err("t_max", f"must be at least one period (simulation.Ts = {Ts:g} s), got {t_max:g}")
     sim.done()
 
-    sup = _Reader(top.raw("supervisor"), "supervisor", fname)
-    default_K = sup.num("K")
-    try:
-        params = SupervisorParams(
-            Ts=Ts, alpha=sup.num("alpha"), u_plus=sup.num("u_plus"), law=sup.text("law", "transpose"),
-            alpha_ar=sup.num("alpha_ar", None), transversality_tol=sup.num("transversality_tol", 1e-6),
-            block_time=sup.num("block_time", 0.1), block_sigma=sup.num("block_sigma", None),
-            block_violation=sup.num("block_violation", None),
-            initial=sup.text("initial", "raise"), initial_tol=sup.num("initial_tol", 1e-9),
-        )
-    except ValueError as e:
-        raise ScenarioError(f"{fname}: [supervisor]: {e}") from None
-    sup.done()
+    params, default_K = _supervisor(_Reader(top.raw("supervisor"), "supervisor", fname), Ts)
 
     entries = top.raw("constraints")
     if not isinstance(entries, list):
         raise ScenarioError(f"{fname}: constraints must be an array of tables ([[constraints]])")
     items = [_constraint(_Reader(e, f"constraints[{i}]", fname)) for i, e in enumerate(entries)]
-    try:
+    with _wrapped(f"{fname}: constraints"):
         cset = ConstraintSet(robot, items, default_K=default_K)
-    except ValueError as e:
-        raise ScenarioError(f"{fname}: constraints: {e}") from None
 
     goal = _goal(_Reader(top.raw("goal"), "goal", fname), robot.n) if top.has("goal") else None
     reference = controller = None
@@ -347,34 +410,68 @@ def build(raw: dict, file: Path) -> Scenario:
         if reference.m != task.m:
             raise ref_r.err("path", f"the path has {reference.m} coordinates but the task has {task.m}")
         ctl = _Reader(top.raw("controller"), "controller", fname)
-        try:
-            controller = KinematicController(ctl.num("Kp_max"), ctl.num("lambda_dot_max"))
-        except ValueError as e:
-            raise ScenarioError(f"{fname}: [controller]: {e}") from None
+        Kp_max, lambda_dot_max = ctl.num("Kp_max", gt=0), ctl.num("lambda_dot_max", gt=0)
+        with ctl.building():
+            controller = KinematicController(Kp_max, lambda_dot_max)
         ctl.done()
     env = _env(_Reader(top.raw("env", {}), "env", fname))
     render = top.raw("render", {})
     if not isinstance(render, Mapping):
         raise ScenarioError(f"{fname}: [render] must be a table, got {render!r}")
     res = _Reader(top.raw("resolution", {}), "resolution", fname)
-    try:
-        resolver = Resolver(robot.n, rcond=res.num("rcond", 1e-6), damping=res.num("damping", 0.0))
-    except ValueError as e:
-        raise ScenarioError(f"{fname}: [resolution]: {e}") from None
+    rcond, damping = res.num("rcond", 1e-6, gt=0), res.num("damping", 0.0, ge=0)
+    with res.building():
+        resolver = Resolver(robot.n, rcond=rcond, damping=damping)
     res.done()
-    plot = dict(top.raw("plot", {}))
+    plot = _plot(_Reader(top.raw("plot", {}), "plot", fname), robot)
     top.done()
 
     sc = Scenario(name, title, file, raw, robot, task, cset, reference, controller, resolver, params, q0, ep0,
-                  t_max, plot, env, goal, dict(render), urdf, fixed)
+                  t_max, plot, env, goal, dict(render), urdf, fixed, list(notes))
     if ep0 is not None:
         implied = sc.initial_error()
         if np.max(np.abs(implied - ep0)) > ep0_tol:
             raise ScenarioError(
                 f"{fname}: simulation.ep0 = {ep0.tolist()} disagrees with q0: p_ref(0) - p(q0) = "
-                f"{np.round(implied, 6).tolist()} (tolerance {ep0_tol})"
+                f"{np.round(implied, 6).tolist()} (tolerance {ep0_tol}); an override of q0 drops this check"
             )
     return sc
+
+
+def _supervisor(r: _Reader, Ts: float) -> tuple[SupervisorParams, float]:
+    """[supervisor]: the parameters of Secs. 3-5 (Ts comes from [simulation]) and the default K (s)."""
+    default_K = r.num("K", gt=0)
+    values = {
+        "Ts": Ts, "alpha": r.num("alpha", gt=0), "u_plus": r.num("u_plus", gt=0),
+        "law": r.text("law", "transpose", choices=LAWS), "alpha_ar": r.num("alpha_ar", None, gt=0),
+        "transversality_tol": r.num("transversality_tol", 1e-6, gt=0), "block_time": r.num("block_time", 0.1, ge=0),
+        "block_sigma": r.num("block_sigma", None, ge=0), "block_violation": r.num("block_violation", None, gt=0),
+        "initial": r.text("initial", "raise", choices=INITIAL), "initial_tol": r.num("initial_tol", 1e-9, ge=0),
+    }
+    for key in ("alpha", "alpha_ar"):  # Sec. 5.1.4, reported under the cutoff's own key
+        if values[key] is not None:
+            with r.building(key):
+                check_filter(key, values[key], Ts, ts_name="simulation.Ts", warn=False)
+    with r.building():
+        params = SupervisorParams(**values)
+    r.done()
+    return params, default_K
+
+
+def _plot(r: _Reader, robot: SerialChain) -> dict:
+    """[plot]: joints ("raw", Fig. 9, or "normalized", Fig. 12), frames (Figs. 10a-b), trace_points (Fig. 13)."""
+    out = {}
+    if r.has("joints"):
+        out["joints"] = r.text("joints", choices=("raw", "normalized"))
+    if r.has("frames"):
+        out["frames"] = int(r.num("frames", ge=1, integer=True))
+    if r.has("trace_points"):
+        out["trace_points"] = r.texts("trace_points")
+        with r.building("trace_points"):
+            for p in out["trace_points"]:
+                robot.point_index(p)
+    r.done()
+    return out
 
 
 def _urdf_file(r: _Reader, file: Path) -> Path:
@@ -394,21 +491,19 @@ def _urdf_file(r: _Reader, file: Path) -> Path:
 def _robot(r: _Reader, file: Path) -> tuple[SerialChain, Path | None, dict]:
     model = r.text("model", choices=("planar", "puma560", "urdf"))
     urdf = None
-    try:
-        if model == "planar":
-            n = r.num("n")
-            if n != int(n) or n < 1:
-                raise r.err("n", f"must be a positive integer, got {n}")
-            robot = planar(int(n), r.num("L"))
-        elif model == "puma560":
-            robot = puma560(wrist_to_flange=r.num("wrist_to_flange", 0.0), tool_length=r.num("tool_length", 0.0))
-        else:
-            urdf = _urdf_file(r, file)
-            robot = from_urdf(urdf, base_link=r.raw("base_link", None), tip_link=r.raw("tip_link", None))
-    except ScenarioError:
-        raise
-    except ValueError as e:
-        raise ScenarioError(f"{r.file}: [robot]: {e}") from None
+    if model == "planar":
+        n, L = int(r.num("n", ge=1, integer=True)), r.num("L", gt=0)
+        with r.building():
+            robot = planar(n, L)
+    elif model == "puma560":
+        flange, tool = r.num("wrist_to_flange", 0.0, ge=0), r.num("tool_length", 0.0, ge=0)
+        with r.building():
+            robot = puma560(wrist_to_flange=flange, tool_length=tool)
+    else:
+        urdf = _urdf_file(r, file)
+        base_link, tip_link = r.raw("base_link", None), r.raw("tip_link", None)
+        with r.building():
+            robot = from_urdf(urdf, base_link=base_link, tip_link=tip_link)
     robot = _limits(r, robot)
     fixed = r.raw("fixed_joints", {})
     if not isinstance(fixed, Mapping):
@@ -419,16 +514,18 @@ def _robot(r: _Reader, file: Path) -> tuple[SerialChain, Path | None, dict]:
         pts = list(robot.points)
         for i, spec in enumerate(extra):
             pr = _Reader(spec, f"robot.points[{i}]", r.file)
-            name, link = pr.text("name"), int(pr.num("link"))
-            try:
-                if pr.has("fraction"):
-                    pts.append(robot.point_along(name, link, pr.num("fraction")))
-                else:
-                    pts.append(Point(name, link, tuple(pr.vec("offset", 3))))
-            except ValueError as e:
-                raise pr.err("link", str(e)) from None
+            name, link = pr.text("name"), int(pr.num("link", ge=0, integer=True))
+            if pr.has("fraction"):
+                fraction = pr.num("fraction", ge=0, le=1)
+                with pr.building("link"):
+                    pts.append(robot.point_along(name, link, fraction))
+            else:
+                offset = tuple(pr.vec("offset", 3))
+                with pr.building("link"):
+                    pts.append(Point(name, link, offset))
             pr.done()
-        robot = robot.with_points(pts)
+        with r.building("points"):
+            robot = robot.with_points(pts)
     r.done()
     return robot, urdf, fixed
 
@@ -438,12 +535,12 @@ def _limits(r: _Reader, robot: SerialChain) -> SerialChain:
     lim = robot.limits
     new = {}
     for key in ("velocity", "effort"):
-        v = r.vec(key, default=None)
+        v = r.vec(key, default=None, gt=0)
         if v is None:
             continue
         if v.size == 1:
             v = np.full(robot.n, v[0])
-        if v.shape != (robot.n,) or np.any(v <= 0):
+        if v.shape != (robot.n,):
             raise r.err(key, f"expected one positive number or {robot.n}, got {v.tolist()}")
         new[key] = v
     if not new:
@@ -453,27 +550,20 @@ def _limits(r: _Reader, robot: SerialChain) -> SerialChain:
 
 
 def _env(r: _Reader) -> EnvSpec:
-    fs = r.num("frame_skip", 1)
-    if fs != int(fs) or fs < 1:
-        raise r.err("frame_skip", f"must be a positive integer, got {fs}")
-    noise = r.num("q0_noise", 0.0)
-    tol = r.num("success_tolerance", 0.02)
-    if noise < 0:
-        raise r.err("q0_noise", f"must be >= 0, got {noise}")
-    if tol <= 0:
-        raise r.err("success_tolerance", f"must be > 0, got {tol}")
+    fs = r.num("frame_skip", 1, ge=1, integer=True)
+    noise = r.num("q0_noise", 0.0, ge=0)
+    tol = r.num("success_tolerance", 0.02, gt=0)
     r.done()
     return EnvSpec(int(fs), noise, tol)
 
 
 def _goal(r: _Reader, n: int) -> GoalSpec:
-    margin = r.num("margin", 0.05)
-    tries = r.num("max_tries", 10000)
-    if margin < 0:
-        raise r.err("margin", f"must be >= 0, got {margin}")
-    if tries < 1 or tries != int(tries):
-        raise r.err("max_tries", f"must be a positive integer, got {tries}")
-    g = GoalSpec(margin, r.vec("lower", n, default=None), r.vec("upper", n, default=None), int(tries))
+    margin = r.num("margin", 0.05, ge=0)
+    tries = r.num("max_tries", 10000, ge=1, integer=True)
+    lower, upper = r.vec("lower", n, default=None), r.vec("upper", n, default=None)
+    if lower is not None and upper is not None and np.any(lower >= upper):
+        raise r.err("upper", f"must exceed goal.lower {lower.tolist()} in every joint, got {upper.tolist()}")
+    g = GoalSpec(margin, lower, upper, int(tries))
     r.done()
     return g
 
@@ -483,12 +573,11 @@ def _motion(r: _Reader, count: int) -> Motion | None:
     if spec is None:
         return None
     m = _Reader(spec, f"{r.where}.motion", r.file)
-    try:
-        motion = Motion(velocity=m.vec("velocity", 3, default=[0, 0, 0]),
-                        amplitude=m.vec("amplitude", 3, default=[0, 0, 0]),
-                        omega=m.num("omega", 0.0), phase=m.num("phase", 0.0), count=count)
-    except ValueError as e:
-        raise m.err("velocity", str(e)) from None
+    values = {"velocity": m.vec("velocity", 3, default=[0, 0, 0]),
+              "amplitude": m.vec("amplitude", 3, default=[0, 0, 0]),
+              "omega": m.num("omega", 0.0), "phase": m.num("phase", 0.0)}
+    with m.building():
+        motion = Motion(**values, count=count)
     m.done()
     return motion
 
@@ -500,30 +589,37 @@ def _constraint(r: _Reader):
     kind = r.text("kind", choices=_KINDS)
     names = r.texts("names", None)
     K = r.raw("K", None)
-    K = None if K is None else (r.vec("K") if isinstance(K, list) else r.num("K"))
-    try:
-        if kind == "joint_range":
-            joints = r.texts("joints")
-            if r.has("max"):  # eqs. (57), (58): |q| <= q_max
-                c = JointRange(joints, 0.0, r.vec("max"), names=names, K=K)
-            elif r.has("range"):  # eq. (63)
-                c = JointRange.from_range(joints, r.vec("mid"), r.vec("range"), names=names, K=K)
-            else:
-                c = JointRange.from_limits(joints, r.vec("lower"), r.vec("upper"), names=names, K=K)
+    K = None if K is None else (r.vec("K", gt=0) if isinstance(K, list) else r.num("K", gt=0))
+    building = _wrapped(f"{r.file}: {r.where} ({kind})")
+    if kind == "joint_range":
+        joints = r.texts("joints")
+        if r.has("max"):  # eqs. (57), (58): |q| <= q_max
+            q_max = r.vec("max", gt=0)
+            with building:
+                c = JointRange(joints, 0.0, q_max, names=names, K=K)
+        elif r.has("range"):  # eq. (63)
+            mid, motion_range = r.vec("mid"), r.vec("range", gt=0)
+            with building:
+                c = JointRange.from_range(joints, mid, motion_range, names=names, K=K)
         else:
-            points = r.texts("points")
-            motion = _motion(r, len(points))
-            if kind == "half_space":
-                c = HalfSpace(points, r.vec("normal", 3), r.vec("offset"), names=names, K=K, motion=motion)
-            else:
-                inside = kind.startswith("inside")
-                axis = r.vec("axis", 3, default=[0, 0, 1]) if kind.endswith("circle") else None
-                c = Sphere(points, r.vec("center"), r.vec("radius"), inside=inside, axis=axis, names=names, K=K,
-                           motion=motion)
-    except ScenarioError:
-        raise
-    except ValueError as e:
-        raise ScenarioError(f"{r.file}: {r.where} ({kind}): {e}") from None
+            lower, upper = r.vec("lower"), r.vec("upper")
+            if lower.shape == upper.shape and np.any(lower >= upper):
+                raise r.err("upper", f"must exceed lower {lower.tolist()} in every joint, got {upper.tolist()}")
+            with building:
+                c = JointRange.from_limits(joints, lower, upper, names=names, K=K)
+    else:
+        points = r.texts("points")
+        motion = _motion(r, len(points))
+        if kind == "half_space":
+            normal, offset = r.vec("normal", 3), r.vec("offset")
+            with building:
+                c = HalfSpace(points, normal, offset, names=names, K=K, motion=motion)
+        else:
+            inside = kind.startswith("inside")
+            axis = r.vec("axis", 3, default=[0, 0, 1]) if kind.endswith("circle") else None
+            center, radius = r.vec("center"), r.vec("radius", gt=0)
+            with building:
+                c = Sphere(points, center, radius, inside=inside, axis=axis, names=names, K=K, motion=motion)
     r.done()
     return c
 
@@ -531,11 +627,12 @@ def _constraint(r: _Reader):
 def _reference(r: _Reader) -> RefPath:
     kind = r.text("path", choices=tuple(PATHS))
     cls = PATHS[kind]
-    args = {key: (r.vec(key, size) if size else r.num(key)) for key, size in cls.params.items()}
-    try:
+    args = {}
+    for key, size in cls.params.items():
+        gt = 0 if key in cls.positive else None
+        args[key] = r.vec(key, size, gt=gt) if size else r.num(key, gt=gt)
+    with r.building():
         ref = cls(**args)
-    except ValueError as e:
-        raise ScenarioError(f"{r.file}: [reference]: {e}") from None
     r.done()
     return ref
 
@@ -544,7 +641,7 @@ def _reference(r: _Reader) -> RefPath:
 _ALIASES = {
     "K": "supervisor.K", "alpha": "supervisor.alpha", "u_plus": "supervisor.u_plus",
     "alpha_ar": "supervisor.alpha_ar", "law": "supervisor.law", "block_time": "supervisor.block_time",
-    "block_violation": "supervisor.block_violation",
+    "block_violation": "supervisor.block_violation", "initial": "supervisor.initial",
     "Kp_max": "controller.Kp_max", "lambda_dot_max": "controller.lambda_dot_max", "Ts": "simulation.Ts",
     "t_max": "simulation.t_max", "q0": "simulation.q0", "control_dt": "simulation.Ts",
     "frame_skip": "env.frame_skip", "q0_noise": "env.q0_noise", "success_tolerance": "env.success_tolerance",
@@ -559,18 +656,25 @@ def parse_value(text: str) -> object:
         return text
 
 
-def apply_overrides(raw: dict, overrides: Mapping[str, object] | Iterable[str], file: str = "scenario") -> dict:
-    """A copy of ``raw`` with dotted keys replaced. Keys must exist in the file or be a known setting."""
-    if not isinstance(overrides, Mapping):
-        pairs = {}
-        for item in overrides:
-            if "=" not in item:
-                raise ScenarioError(f"--set expects KEY=VALUE, got {item!r}")
-            k, v = item.split("=", 1)
-            pairs[k.strip()] = parse_value(v.strip())
-        overrides = pairs
+def parse_overrides(overrides: Mapping[str, object] | Iterable[str]) -> dict[str, object]:
+    """Overrides as a dict key -> value: a mapping as it is, or KEY=VALUE strings parsed by ``parse_value``."""
+    if isinstance(overrides, Mapping):
+        return dict(overrides)
+    pairs = {}
+    for item in overrides:
+        if "=" not in item:
+            raise ScenarioError(f"--set expects KEY=VALUE, got {item!r}")
+        k, v = item.split("=", 1)
+        pairs[k.strip()] = parse_value(v.strip())
+    return pairs
+
+
+def apply_overrides(raw: dict, overrides: Mapping[str, object] | Iterable[str], file: str = "scenario", *,
+                    new_keys: bool = False) -> dict:
+    """A copy of ``raw`` with dotted keys replaced. Keys must exist in the file or be a known setting, or, with
+    ``new_keys``, be new keys in an existing table (``load`` then lets the table's reader judge them)."""
     out = copy.deepcopy(raw)
-    for key, value in overrides.items():
+    for key, value in parse_overrides(overrides).items():
         dotted = _ALIASES.get(key, key)
         parts = dotted.split(".")
         node = out
@@ -590,7 +694,7 @@ def apply_overrides(raw: dict, overrides: Mapping[str, object] | Iterable[str], 
         leaf = parts[-1]
         if isinstance(node, list):
             raise ScenarioError(f"{file}: --set {key}: give a key inside the list entry")
-        if leaf not in node and dotted not in _ALIASES.values():
+        if leaf not in node and dotted not in _ALIASES.values() and not new_keys:
             raise UnknownSetting(f"{file}: --set {key}: unknown key; valid keys are {_valid_keys(raw)}", key)
         node[leaf] = value
     return out

@@ -42,15 +42,23 @@ def run(env_id: str, source: str, filter: str | Filter = "sliding-mode", *, mode
     return rec
 
 
-def promise(rec: Recording, bound: np.ndarray | None = None) -> dict:
+def promise(rec: Recording, bound: np.ndarray | None = None, motion: str = "measured") -> dict:
     """Check a recording against ``bound`` (N,) (default: the filter's own ``chattering_bound``).
+
+    ``motion`` says which velocity "drives a constraint out": "measured", the one that really moved the arm
+    (``Recording.rate``), or "commanded", the one the filter sent to the joints (``Recording.commanded_rate``).
+    Under Assumption 1 they agree away from hard stops; on a torque-limited arm the first is the arm's promise,
+    the second the filter's decisions.
 
     Returns: periods; max_violation (the largest sigma, or 0); max_ratio (max sigma_i / bound_i); over (periods
     with some sigma_i > bound_i); over_running (those the filter did not stop); broken (periods with a
     constraint beyond its bound, not stopped, and driven further out: the promise broken); stopped (share of
     periods with the command dropped); stopped_speed (the largest |q_dot| applied while stopped, rad/s).
     """
-    sigma, rate = np.array(rec.sigma), np.array(rec.rate)
+    if motion not in ("measured", "commanded"):
+        raise ValueError(f"unknown motion {motion!r}; valid ones are ['measured', 'commanded']")
+    sigma = np.array(rec.sigma)
+    rate = np.array(rec.rate if motion == "measured" else rec.commanded_rate)
     stopped, speed = np.array(rec.stopped, dtype=bool), np.array(rec.speed)
     bound = rec.chattering_bound if bound is None else np.asarray(bound, dtype=float)
     over = sigma > bound

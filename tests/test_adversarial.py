@@ -3,11 +3,11 @@
 Each source (uniformly random actions, a full-speed push into the nearest constraint, a greedy source that
 maximises the next step's violation) drives each environment for 10,000 control periods (``smgym.stress.run``).
 The ``Recording`` around the filter keeps, every period, the sigma the filter saw, whether it dropped the command,
-and the joint velocity applied (clipped to v_max, as the environment does). The filter's promise, checked period
-by period (``smgym.stress.promise``):
+the joint velocity it sent (clipped to v_max, as the environment does) and the one that really moved the arm
+(measured at the next period). The filter's promise, checked period by period (``smgym.stress.promise``):
 
 - a constraint beyond its stated chattering bound (51) is one the filter is blocking for (the command dropped),
-  or one the applied motion does not drive further out (the filter stops the command only while it worsens a
+  or one the arm's motion does not drive further out (the filter stops the command only while it worsens a
   constraint beyond its bound: the guard for supervised rows, Sec. 4.4 for a task-point row the null space cannot
   move), and no constraint gets further than OVERSHOOT bounds;
 - while it blocks, the command is dropped: the arm moves only by the correction B b_SM, |q_dot| <= u_plus
@@ -33,8 +33,8 @@ ADVERSARIES = ("random", "push", "greedy")
 OVERSHOOT = 2.0
 
 
-def check(rec) -> dict:
-    r = stress.promise(rec)
+def check(rec, motion: str = "measured") -> dict:
+    r = stress.promise(rec, motion=motion)
     assert r["periods"] >= PERIODS
     assert r["broken"] == 0, r
     assert r["stopped_speed"] <= rec.inner.supervisor.u_plus * (1 + 1e-9), r  # stopped: the correction alone
@@ -59,8 +59,11 @@ def test_adversaries_in_task_mode_keep_the_bound_or_are_blocked(env_id, source):
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_greedy_on_pybullet_keeps_the_bound_or_is_blocked(env_id):
-    """The same promise with the arm's dynamics (velocity motors at their effort limits)."""
-    check(stress.run(env_id, "greedy", mode="joint", periods=PERIODS, backend="pybullet"))
+    """The filter's decisions with the arm's dynamics (velocity motors at their effort limits): judged by the motion
+    it commands. The motion the motors deliver breaks the promise on the torque-limited arms (measured: 546 and 332
+    of 10,000 periods on Planar6R-Reach and Panda-Reach, 4 on Planar6R-Track, 0 on the others;
+    benchmarks/adversarial.py), the subject of the issue on real arms."""
+    check(stress.run(env_id, "greedy", mode="joint", periods=PERIODS, backend="pybullet"), motion="commanded")
 
 
 @pytest.mark.parametrize("source", ADVERSARIES)

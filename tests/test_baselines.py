@@ -11,13 +11,19 @@ import pytest
 TRAIN = Path(__file__).resolve().parents[1] / "baselines" / "train.py"
 
 
-def test_ppo_learns_a_few_thousand_steps_with_the_filter_in_the_loop(tmp_path, baselines_script):
+def test_ppo_trains_a_few_thousand_steps_with_the_filter_in_the_loop(tmp_path, baselines_script):
+    """A smoke run, not a learning curve (2,048 steps teach PPO nothing measurable here; baselines/README.md has the
+    full runs): the script trains with the filter in the loop, the weights it saves are the trained ones (they moved
+    from the seed's initial weights), they load without unpickling code, and the policy acts."""
     torch = pytest.importorskip("torch")
     from stable_baselines3 import PPO
 
     train = baselines_script("train")
     cfg = train.load_config(TRAIN.parent / "configs" / "planar6r-reach-ppo.toml")
     cfg["algo_kwargs"] = {**cfg["algo_kwargs"], "n_steps": 512}
+    torch.manual_seed(0)
+    initial = PPO("MlpPolicy", train.make_env(cfg, safe=True), seed=0, device="cpu", **cfg["algo_kwargs"])
+    initial = {k: v.clone() for k, v in initial.policy.state_dict().items()}
     meta = train.train(cfg, safe=True, seed=0, out=tmp_path, steps=2048)
     assert meta["steps"] == 2048 and meta["safe"]
     monitor = np.genfromtxt(tmp_path / "monitor.monitor.csv", delimiter=",", names=True, skip_header=1)
@@ -27,11 +33,13 @@ def test_ppo_learns_a_few_thousand_steps_with_the_filter_in_the_loop(tmp_path, b
     json.loads((tmp_path / "config.json").read_text())
     # the weights load without unpickling code, into a freshly built policy that then acts
     state = torch.load(tmp_path / "policy.pt", weights_only=True)
+    assert state.keys() == initial.keys()
+    moved = [k for k in state if not torch.equal(state[k], initial[k])]
+    assert len(moved) >= len(state) // 2, moved  # the updates reached most tensors (measured: all 13)
     env = train.make_env(cfg, safe=True)
     fresh = PPO("MlpPolicy", env, seed=1, device="cpu", **cfg["algo_kwargs"])
-    before = {k: v.clone() for k, v in fresh.policy.state_dict().items()}
     fresh.policy.load_state_dict(state)
-    assert any(not torch.equal(before[k], v) for k, v in fresh.policy.state_dict().items())
+    assert all(torch.equal(v, state[k]) for k, v in fresh.policy.state_dict().items())
     obs, _ = env.reset(seed=0)
     action, _ = fresh.predict(obs, deterministic=True)
     assert env.action_space.contains(action)

@@ -30,6 +30,10 @@ def phases(mask: np.ndarray, t: np.ndarray, gap_s: float) -> list[tuple[float, f
     return [(float(t[a]), float(t[b])) for a, b in zip(starts, ends)]
 
 
+# tracking error after 0.5 s (m), about 3x the measured rms / max: 6R 1.168 / 6.907 mm, PUMA 0.032 / 0.262 mm
+TRACKING = {"paper-6r": (3.5e-3, 20e-3), "paper-puma560": (0.1e-3, 0.8e-3)}
+
+
 @pytest.mark.parametrize("name", ["paper-6r", "paper-puma560"])
 def test_the_path_is_finished_and_the_tracking_error_goes_to_zero(runs, name):
     tr, s = runs[name, "sliding-mode"]
@@ -37,9 +41,11 @@ def test_the_path_is_finished_and_the_tracking_error_goes_to_zero(runs, name):
     err = np.linalg.norm(tr.p_ref - tr.p, axis=1)
     e0 = np.linalg.norm(tr.scenario.ep0)
     assert err[0] == pytest.approx(e0, rel=0.02)
-    # after the transient of K_p = 20 1/s the error is a small fraction of e_p(0): "the tracking error is made zero"
-    assert s["tracking_rms"] < 0.01 * e0
-    assert s["tracking_max"] < 0.05 * e0
+    # after the transient of K_p = 20 1/s the error is a small fraction of e_p(0) (316 mm, 112 mm): "the tracking
+    # error is made zero"
+    rms, top = TRACKING[name]
+    assert s["tracking_rms"] < rms
+    assert s["tracking_max"] < top
 
 
 def test_6r_takes_about_eleven_thousand_steps(runs):
@@ -47,7 +53,7 @@ def test_6r_takes_about_eleven_thousand_steps(runs):
     unsupervised run at lambda_dot_max = 4 rad/s, because f_AR < 1 most of the time (Fig. 11)."""
     _, s = runs["paper-6r", "sliding-mode"]
     _, free = runs["paper-6r", "none"]
-    assert 10_000 <= s["steps"] <= 12_000
+    assert abs(s["steps"] - 11_088) <= 300  # measured 11,088 steps (5.5435 s); f_AR decides the pace
     assert free["duration_s"] == pytest.approx(2 * np.pi / 4.0, abs=1e-3)
 
 
@@ -81,7 +87,7 @@ def test_puma_supervisor_acts_in_separate_phases_with_b_sm_zero_between(runs):
     happens in separate phases (the paper counts six; see the README for what smgym counts)."""
     tr, _ = runs["paper-puma560", "sliding-mode"]
     act = tr.active.any(axis=1)
-    assert len(phases(act, tr.t, gap_s=0.02)) >= 4
+    assert len(phases(act, tr.t, gap_s=0.02)) == 5  # measured five (the paper counts six)
     # time since the last active sample
     last = np.maximum.accumulate(np.where(act, np.arange(act.size), -10**9))
     idle = (np.arange(act.size) - last) * tr.scenario.Ts

@@ -126,7 +126,24 @@ def test_the_chattering_bound_covers_every_sampled_rate(sc):
         worst = np.maximum(worst, np.abs(ev.grad) @ lim.velocity)
     assert np.all(worst <= rb * (1 + 1e-12))
     assert np.all(worst > 0.3 * rb)  # and not uselessly loose
-    np.testing.assert_allclose(CBFQPFilter(sc).chattering_bound, sc.Ts * rb)
+
+
+def test_the_chattering_bound_covers_one_period_of_any_motion(sc):
+    """The QP's stated bound is the most one control period at any |q_dot| <= v_max can add to a sigma: checked with
+    the true kinematics, sigma(q + Ts q_dot) - sigma(q), at random configurations and box vertices of q_dot."""
+    bound = CBFQPFilter(sc).chattering_bound
+    lim = sc.robot.limits
+    rng = np.random.default_rng(1)
+    worst = np.zeros(sc.constraints.size)
+    for _ in range(300):
+        q = rng.uniform(lim.lower, lim.upper)
+        before = sc.constraints.evaluate(sc.robot.forward(q)).sigma
+        for _ in range(8):
+            qdot = np.sign(rng.uniform(-1, 1, sc.robot.n)) * lim.velocity
+            after = sc.constraints.evaluate(sc.robot.forward(q + sc.Ts * qdot)).sigma
+            worst = np.maximum(worst, after - before)
+    assert np.all(worst <= bound * (1 + 1e-9)), dict(zip(sc.constraints.names, worst / bound))  # joint rows: equal
+    assert np.median(worst / bound) > 0.2, worst / bound  # and not uselessly loose: measured median 0.40
 
 
 def test_iiwa_random_actions_stay_within_the_chattering_bound():
@@ -145,7 +162,7 @@ def test_iiwa_random_actions_stay_within_the_chattering_bound():
             if period % 20 == 0:
                 action = rng.uniform(-1, 1, env.n)
             _, _, terminated, truncated, _ = env.step(action)
-            top = np.maximum(top, env._ev.sigma)
+            top = np.maximum(top, env.evaluation.sigma)
             if terminated or truncated:
                 env.reset()
         worst[filt] = top

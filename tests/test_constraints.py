@@ -498,7 +498,7 @@ def test_each_kind_evaluated_alone_writes_its_rows_of_the_set():
     cs = ConstraintSet(PUMA, _moving_mix())
     kin = PUMA.forward(np.array([0.3, 1.2, -2.0, 0.4, -1.0]))
     ev = cs.evaluate(kin, 0.7)
-    for g, s in zip(cs.groups, cs._slices):
+    for g, s in zip(cs.groups, cs.slices):
         sigma, grad, dsdt = np.empty(len(g)), np.empty((len(g), PUMA.n)), np.zeros(len(g))
         g.evaluate(kin, 0.7, sigma, grad, dsdt)
         np.testing.assert_array_equal(sigma, ev.sigma[s])

@@ -4,14 +4,14 @@ Both environments run the paper's controller (eq. 53, b_c = 0) at the control ra
 sliding-mode filter without the filter's guard (``block_violation=None``), like ``smgym run``. The kinematic backend
 is Assumption 1 itself, so it must reproduce the core case study to round-off. PyBullet adds dynamics: each velocity
 motor reaches its command within one step only up to its force limit and the solver's tolerance, so the trajectories
-drift apart a little. Tolerances, and why:
-- completion time within 1 %: the reference advances at f_AR lambda_dot_max in both, and f_AR depends on the
-  same constraint activity;
-- max violation of each supervised constraint: the same order of magnitude (a factor of 3 either way when it
-  exceeds 1e-4), since it is set by the chattering band (51) and the auto-regulation band, not by the
-  trajectory's details;
-- tracking error after 0.5 s: rms within a factor of 2 and max within a factor of 2, plus 0.5 mm for the
-  PUMA's 0.03 mm rms, where motor tracking error dominates.
+drift apart a little. Tolerances, each about 3x what ``benchmarks/backend_agreement.py`` measures:
+- completion time within 0.4 % (measured 0.13 % on the 6R, 0.03 % on the PUMA): the reference advances at
+  f_AR lambda_dot_max in both, and f_AR depends on the same constraint activity;
+- the largest sigma of every constraint within 1.5e-3 (measured at most 5.5e-4, sigma_q5 of the PUMA), and of every
+  supervised constraint that is violated within a factor of 1.5 (measured 0.81-1.04: sigma8 of the 6R is the
+  farthest), since it is set by the chattering band (51) and the auto-regulation band;
+- tracking error after 0.5 s: rms within a factor of 2 (measured 1.43 on the 6R, 1.04 on the PUMA) and max within
+  a factor of 1.2 (measured 1.06 and 1.002).
 """
 
 from __future__ import annotations
@@ -29,7 +29,8 @@ def run_env(env_id: str, backend: str) -> dict:
     env.set_filter("sliding-mode", block_violation=None)  # the paper's supervisor, as smgym run (no guard)
     r = track(env)
     assert r.action_clipped == 0
-    return {"completed": r.completed, "t": r.t, "rms": r.rms, "max": r.max, "max_sigma": r.max_sigma}
+    return {"completed": r.completed, "t": r.t, "rms": r.rms, "max": r.max, "max_sigma": r.max_sigma,
+            "unsupervised": r.unsupervised}
 
 
 @pytest.fixture(scope="module", params=[("smgym/Planar6R-Track-v0", "paper-6r"),
@@ -52,12 +53,15 @@ def test_kinematic_backend_reproduces_the_case_study(runs):
 def test_pybullet_and_kinematic_backends_agree(runs):
     _, kin, bul = runs
     assert bul["completed"]
-    assert bul["t"] == pytest.approx(kin["t"], rel=0.01)
+    assert bul["t"] == pytest.approx(kin["t"], rel=0.004)
+    assert bul["unsupervised"] == kin["unsupervised"] and len(kin["unsupervised"]) == 1  # the tracking point's row
+    violated = 0
     for name, a in kin["max_sigma"].items():
         b = bul["max_sigma"][name]
-        if max(a, b) > 1e-4:
-            assert 1 / 3 <= max(b, 1e-4) / max(a, 1e-4) <= 3, (name, a, b)
-        else:
-            assert max(a, b) <= 1e-4, (name, a, b)
-    assert bul["rms"] <= 2 * kin["rms"] + 5e-4 and kin["rms"] <= 2 * bul["rms"] + 5e-4
-    assert bul["max"] <= 2 * kin["max"] + 5e-4 and kin["max"] <= 2 * bul["max"] + 5e-4
+        assert abs(b - a) <= 1.5e-3, (name, a, b)
+        if name not in kin["unsupervised"] and max(a, b) > 0.0:
+            violated += 1
+            assert 1 / 1.5 <= b / a <= 1.5, (name, a, b)
+    assert violated >= 2  # 6R: sigma3, sigma7, sigma8; PUMA: sigma_a2, sigma_b4
+    assert 1 / 2 <= bul["rms"] / kin["rms"] <= 2
+    assert 1 / 1.2 <= bul["max"] / kin["max"] <= 1.2

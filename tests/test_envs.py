@@ -147,7 +147,7 @@ def test_observation_layout_and_bounds():
     L = env.observation_layout
     assert list(L) == ["q", "qdot", "position", "target", "target_vel", "sigma"]
     np.testing.assert_allclose(obs[L["q"]], env.scenario.q0, atol=1e-6)
-    np.testing.assert_allclose(obs[L["sigma"]], env._ev.sigma, atol=1e-5)
+    np.testing.assert_allclose(obs[L["sigma"]], env.evaluation.sigma, atol=1e-5)
     assert np.all(np.isfinite(env.observation_space.low)) and np.all(np.isfinite(env.observation_space.high))
     assert env.observation_space.contains(obs)
 
@@ -227,3 +227,86 @@ def test_kinematic_backend_stops_at_the_urdf_joint_limits():
     q = env.backend.read()[0]
     np.testing.assert_array_equal(q, np.minimum(q, env.robot.limits.upper))
     assert np.any(q == env.robot.limits.upper)  # it did reach a stop
+
+
+def test_kinematic_backend_reports_the_velocity_that_moved_the_joints():
+    """At a hard stop the joint stops, and so does the velocity the backend and the observation report: every
+    period, q_dot = (q_after - q_before) / dt, on the joints resting on a stop (0) as on the others (the command);
+    Recording.rate follows the same motion, so it matches the change of sigma (issue 9.2)."""
+    from smgym.filters import PassThrough, Recording
+
+    env = gym.make("smgym/Iiwa-Track-v0", backend="kinematic", frame_skip=1).unwrapped
+    rec = Recording(PassThrough(env.n, env.N), env.v_max, keep_states=True)
+    env.set_filter(rec)
+    obs, _ = env.reset(seed=0)
+    upper, L = env.robot.limits.upper, env.observation_layout
+    q_before = env.backend.read()[0]
+    resting = 0
+    for _ in range(3000):  # full speed up every joint: each ends on its upper stop
+        obs, *_ = env.step(np.ones(env.n))
+        q, qdot = env.backend.read()
+        np.testing.assert_allclose(qdot, (q - q_before) / env.dt, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(obs[L["qdot"]], qdot, rtol=1e-6, atol=1e-6)
+        resting += int(np.count_nonzero((q == upper) & (q_before == upper)))
+        q_before = q
+    assert np.all(q == upper) and resting > 1000 and env.backend.clamped >= env.n
+    sigma, rate = np.array(rec.sigma), np.array(rec.rate)
+    group = [g.kind for g in env.constraints.groups].index("joint_range")
+    rows, ranges = env.constraints.slices[group], env.constraints.groups[group]
+    # joint-range rows |q - mid| / h - 1 are linear in q on each side of mid: exact there (skip periods crossing it)
+    side = np.sign(np.array([st.q for st, _ in rec.states])[:, [env.robot.joint_index(j) for j in ranges.joints]]
+                   - ranges.mid)
+    same = (side[:-1] == side[1:]) & (side[:-1] != 0)
+    fd = np.diff(sigma[:, rows], axis=0) / env.dt
+    np.testing.assert_allclose(rate[:-1, rows][same], fd[same], atol=1e-6)
+    assert np.abs(np.array(rec.commanded_rate)[:-1, rows][same] - fd[same]).max() > 1.0  # the command kept pushing
+
+
+def test_a_start_outside_the_constraints_is_refused_at_reset_by_name():
+    """reset(options={"q0": ...}) outside the constraints fails at reset, naming the constraints, and the advice
+    (initial='reach', footnote 4) can be given through gym.make (issue 9.7)."""
+    from smgym.supervisor import InitialStateError
+
+    env = gym.make("smgym/Planar6R-Reach-v0", backend="kinematic", filter="sliding-mode")
+    base = env.unwrapped
+    q = base.scenario.q0.copy()
+    q[1] = 2.6  # |q2| > 2.4: sigma_q2 = 2.6 / 2.4 - 1 = 0.083
+    sc = base.scenario
+    sigma = sc.constraints.evaluate(sc.robot.forward(q), 0.0).sigma
+    outside = [name for name, s in zip(sc.constraints.names, sigma) if s > 0]
+    assert "q2" in outside
+    with pytest.raises(InitialStateError) as err:
+        env.reset(seed=0, options={"q0": q})
+    message = str(err.value)
+    assert all(f"{name}: sigma = " in message for name in outside) and "#" not in message, message
+    assert "initial='reach'" in message
+    env.reset(seed=0)  # the scenario's own q0 is inside
+    reach = gym.make("smgym/Planar6R-Reach-v0", backend="kinematic", filter="sliding-mode", initial="reach",
+                     frame_skip=1)
+    reach.reset(seed=0, options={"q0": q})
+    i = sc.constraints.index("q2")
+    start = reach.unwrapped.evaluation.sigma[i]
+    for _ in range(500):
+        reach.step(np.zeros(base.n, dtype=np.float32))
+    bound = reach.unwrapped.filter.chattering_bound[i]
+    assert start > 0.08 and reach.unwrapped.evaluation.sigma[i] <= bound  # driven in (footnote 4)
+
+
+def test_the_loop_state_is_readable_through_public_names():
+    """kinematics, evaluation, elapsed_steps, last_command and render_size: what rollouts, wrappers and the viewer
+    read, checked against the robot model and the constraints evaluated afresh (issue 9.12)."""
+    env = gym.make("smgym/Planar6R-Reach-v0", backend="kinematic", frame_skip=4, width=64, height=48).unwrapped
+    env.reset(seed=0)
+    a = np.linspace(-0.5, 0.5, env.n)
+    env.step(a)
+    q = env.backend.read()[0]
+    kin = env.robot.forward(q)
+    np.testing.assert_array_equal(env.kinematics.points, kin.points)
+    ev = env.constraints.evaluate(kin, 4 * env.dt)
+    np.testing.assert_array_equal(env.evaluation.sigma, ev.sigma)
+    np.testing.assert_array_equal(env.evaluation.grad, ev.grad)
+    assert env.elapsed_steps == 4 and env.render_size == (64, 48)
+    cmd = env.last_command
+    np.testing.assert_allclose(cmd, a * env.v_max)
+    cmd[:] = 0.0  # a copy: the loop's own command is untouched
+    np.testing.assert_allclose(env.last_command, a * env.v_max)

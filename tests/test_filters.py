@@ -88,19 +88,20 @@ def test_sliding_mode_filter_keeps_the_iiwa_constraints_under_random_actions():
             if period % 20 == 0:
                 action = rng.uniform(-1, 1, env.n)
             _, _, terminated, truncated, info = env.step(action)
-            top = np.maximum(top, env._ev.sigma)
+            top = np.maximum(top, env.evaluation.sigma)
             if bound is not None:
                 unsupervised.update(info["filter"]["unsupervised"])
                 if info["filter"]["blocked"] is None:
-                    over = np.maximum(over, env._ev.sigma - bound)
+                    over = np.maximum(over, env.evaluation.sigma - bound)
             if terminated or truncated:
                 env.reset()
         worst[filt] = top
-    # the flange rows fail transversality (the null space cannot move the task point); the filter says so
-    assert unsupervised == {"floor_flange", "ceil_flange", "left_flange", "right_flange", "front_flange"} & unsupervised
+    # the flange rows fail transversality in task mode (the null space cannot move the task point); the filter says
+    # so for the one these actions drive it into (measured: floor_flange only)
+    assert unsupervised == {"floor_flange"}
     supervised = [i for i, name in enumerate(env.constraints.names) if name not in unsupervised]
-    assert len(supervised) >= 20 and over[supervised].max() <= 0.0, dict(zip(env.constraints.names, over))
-    assert worst["none"].max() > 10 * bound.max()  # the same actions without the filter do violate
+    assert len(supervised) == env.N - 1 and over[supervised].max() <= 0.0, dict(zip(env.constraints.names, over))
+    assert worst["none"].max() > 13 * bound.max()  # without the filter the same actions do violate: measured 38x
 
 
 def test_make_filter_errors_list_the_valid_choices():
@@ -117,7 +118,8 @@ def test_make_filter_errors_list_the_valid_choices():
 
 def test_recording_keeps_what_the_filter_saw_and_did():
     """Recording: one entry per control period; the recorded d sigma/dt matches the finite differences of the
-    recorded sigmas (kinematic backend: q_k+1 = q_k + Ts q_dot_k), and the stop flags are the filter's blocks."""
+    recorded sigmas (kinematic backend: q_k+1 = q_k + Ts q_dot_k), and the periods it marks stopped are those in
+    which the arm moved by the correction alone (joint mode: |q_dot| = |b_SM| <= u_plus), not by the command."""
     from smgym.filters import Recording
 
     env = gym.make("smgym/Planar6R-Reach-v0", backend="kinematic", frame_skip=1).unwrapped
@@ -125,16 +127,20 @@ def test_recording_keeps_what_the_filter_saw_and_did():
     rec = Recording(inner, env.v_max, keep_states=True)
     env.set_filter(rec)
     env.reset(seed=0)
-    blocked = []
     push = np.ones(env.n, dtype=np.float32)  # every joint at full speed: into the floor, the wall or the disc
     for _ in range(600):
         env.step(push)
-        blocked.append(inner.supervisor.info.blocked is not None)
     sigma, rate = np.array(rec.sigma), np.array(rec.rate)
     assert len(rec.states) == len(rec.speed) == sigma.shape[0] == 600
     fd = np.diff(sigma, axis=0) / env.dt
     np.testing.assert_allclose(rate[:-1], fd, atol=0.05 * np.abs(fd).max())
-    assert rec.stopped == blocked and any(blocked)
+    q = np.array([st.q for st, _ in rec.states])
+    moved = np.linalg.norm(np.diff(q, axis=0), axis=1) / env.dt  # the speed that carried the arm, rad/s
+    stopped = np.array(rec.stopped[:-1])
+    u_plus = inner.supervisor.u_plus
+    assert stopped.any() and (~stopped).any()
+    assert moved[stopped].max() <= u_plus * (1 + 1e-9)  # stopped: the correction alone
+    assert moved[0] == pytest.approx(np.linalg.norm(env.v_max)) and not stopped[0]  # running: the command, 7.3 rad/s
     st, cmd = rec.states[10]
     np.testing.assert_array_equal(st.sigma, sigma[10])
     np.testing.assert_allclose(cmd, push * env.v_max)

@@ -141,14 +141,14 @@ def test_a_minimal_file_loads_and_reads_pi_expressions(tmp_path):
     "edit, message",
     [
         (("n = 3", "n = 3\ncolour = 'red'"), r"\[robot\] has unknown keys \['colour'\]"),
-        (("u_plus = 1.0", "u_plus = -1.0"), "u_plus must be a positive finite number"),
+        (("u_plus = 1.0", "u_plus = -1.0"), r"supervisor\.u_plus: must be > 0, got -1"),
         (('q0 = [0.3, 0.5, "pi/4"]', "q0 = [0.3, 0.5]"), "simulation.q0: expected 3 numbers"),
         (('q0 = [0.3, 0.5, "pi/4"]', 'q0 = [0.3, 0.5, "pi/x"]'), "cannot read 'pi/x' as a number"),
         (('kind = "joint_range"', 'kind = "cone"'), "unknown value 'cone'"),
         (('joints = ["q2"]', 'joints = ["q9"]'), r"unknown joint 'q9'.*\['q1', 'q2', 'q3'\]"),
         (('point = "p3"', 'point = "tip"'), "unknown point 'tip'"),
         (("Kp_max = 10.0\n", ""), "controller.Kp_max: missing"),
-        (("alpha = 100.0", "alpha = 3000.0"), r"Ts \* alpha = .* >= 1"),
+        (("alpha = 100.0", "alpha = 3000.0"), r"supervisor\.alpha: simulation\.Ts \* alpha = .* >= 1"),
         (("[robot]", "[robot\n"), "not valid TOML"),
     ],
 )
@@ -199,3 +199,80 @@ motion = { velocity = [-0.1, 0.0, 0.0] }
     ev0, ev1 = sc.constraints.evaluate(kin, 0.0), sc.constraints.evaluate(kin, 1e-6)
     assert ev0.dsdt[i] != 0.0
     assert ev0.dsdt[i] == pytest.approx((ev1.sigma[i] - ev0.sigma[i]) / 1e-6, rel=1e-4)
+
+
+
+# every numeric key is range-checked where it is read, and the error names the key and its section (issue 9.3)
+BAD_VALUES = [
+    ("simulation.t_max", -1), ("simulation.t_max", 0), ("simulation.t_max", 0.0001), ("simulation.Ts", -1),
+    ("simulation.Ts", 0), ("simulation.ep0_tolerance", 0), ("supervisor.K", 0), ("supervisor.alpha", -5),
+    ("supervisor.u_plus", 0), ("supervisor.alpha_ar", 0), ("supervisor.transversality_tol", 0),
+    ("supervisor.block_time", -0.1), ("supervisor.block_sigma", -1), ("supervisor.block_violation", 0),
+    ("supervisor.initial_tol", -1), ("controller.Kp_max", -1), ("controller.lambda_dot_max", 0),
+    ("resolution.rcond", 0), ("resolution.damping", -0.1), ("robot.n", 0), ("robot.n", 2.5), ("robot.L", 0),
+    ("robot.velocity", -3), ("robot.effort", 0), ("env.frame_skip", 0), ("env.frame_skip", 1.5),
+    ("env.q0_noise", -0.1), ("env.success_tolerance", 0), ("goal.margin", -1), ("goal.max_tries", 0),
+    ("reference.radius", 0), ("reference.lambda_end", -1), ("constraints.0.K", 0), ("constraints.0.max", -1),
+    ("plot.frames", 0),
+]
+
+
+@pytest.mark.parametrize("key, value", BAD_VALUES, ids=[f"{k}={v}" for k, v in BAD_VALUES])
+def test_every_numeric_key_is_range_checked_under_its_own_name(tmp_path, key, value):
+    extra = "resolution = { rcond = 1e-6 }\nenv = { frame_skip = 1 }\nplot = { frames = 3 }\n"
+    text = MINIMAL.replace('name = "tiny"\n', 'name = "tiny"\n' + extra)
+    text = text.replace("[controller]", "[goal]\nmargin = 0.05\n[controller]")
+    sc_file = write(tmp_path, text)
+    scenario.load(sc_file)  # the file itself is fine
+    section, leaf = key.split(".", 1)
+    shown = f"constraints[0].{leaf.split('.')[1]}" if section == "constraints" else key
+    with pytest.raises(ScenarioError) as err:
+        scenario.load(sc_file, {key: value})
+    message = str(err.value)
+    assert f"{shown}: must be" in message, message
+    assert message.count(str(sc_file)) == 1, message  # one file path, not one per wrapping level
+
+
+def test_t_max_in_an_environment_is_refused_at_make():
+    import gymnasium as gym
+
+    import smgym  # noqa: F401
+
+    with pytest.raises(ScenarioError, match=r"simulation\.t_max: must be > 0, got -1"):
+        gym.make("smgym/Planar6R-Reach-v0", backend="kinematic", t_max=-1)
+
+
+def test_errors_name_the_key_once(tmp_path):
+    """Ts lives in [simulation]; an error inside a table is prefixed once; a motion's omega is reported under
+    motion.omega (issue 9.5)."""
+    with pytest.raises(ScenarioError) as err:
+        scenario.load("paper-6r", ["Ts=-1"])
+    assert "simulation.Ts: must be > 0" in str(err.value) and "[supervisor]" not in str(err.value)
+    with pytest.raises(ScenarioError) as err:
+        scenario.load("paper-6r", ["Kp_max=-1"])
+    text = str(err.value)
+    assert text.count("paper-6r.toml") == 1 and "controller.Kp_max: must be > 0, got -1" in text, text
+    moving = MINIMAL + """
+[[constraints]]
+kind = "outside_circle"
+points = ["p2"]
+center = [2.0, 2.0]
+radius = 0.2
+motion = { velocity = [-0.1, 0.0, 0.0], omega = "fast" }
+"""
+    with pytest.raises(ScenarioError) as err:
+        scenario.load(write(tmp_path, moving))
+    text = str(err.value)
+    assert "constraints[1].motion.omega: cannot read 'fast'" in text and "velocity" not in text, text
+    assert text.count(str(tmp_path)) == 1, text
+
+
+def test_a_q0_override_drops_the_ep0_check_and_says_so():
+    """The paper's e_p(0) belongs to its own q0: overriding q0 drops the check, with a note (issue 9.8)."""
+    q0 = "q0=[0.0, 1.0, 1.0, 1.0, 0.7, 1.5]"
+    sc = scenario.load("paper-6r", [q0])
+    assert sc.ep0 is None and sc.q0.tolist() == [0.0, 1.0, 1.0, 1.0, 0.7, 1.5]
+    assert len(sc.notes) == 1 and "ep0" in sc.notes[0]
+    assert scenario.load("paper-6r").notes == []
+    with pytest.raises(ScenarioError, match="disagrees with q0"):  # both given: the check stays
+        scenario.load("paper-6r", [q0, "simulation.ep0=[0.1, -0.3]"])

@@ -111,15 +111,15 @@ def test_pseudo_inverse_reproduces_eq53_with_the_sliding_mode_filter():
     env = make("smgym/Puma560-Track-v0", frame_skip=1, filter="sliding-mode")
     terminated, rms, top, _ = run(env, PseudoInverse(env))
     assert terminated  # the path is finished
-    assert rms < 1e-3, rms  # the case study: 0.03 mm
-    assert top < 1e-2, top  # the supervisor keeps the constraints (to its chattering band)
+    assert rms < 1e-4, rms  # measured 3.2e-5 m, as the case study (0.032 mm)
+    assert top < 3.5e-3, top  # measured 1.17e-3 (sigma_b4), inside the chattering band (51) of 5e-3
 
 
 def test_pseudo_inverse_alone_violates_a_constraint():
     env = make("smgym/Puma560-Track-v0", frame_skip=1)
     terminated, rms, top, _ = run(env, PseudoInverse(env))
-    assert terminated and rms < 1e-3
-    assert top > 1e-2, top
+    assert terminated and rms < 1.3e-4, rms  # measured 4.4e-5 m
+    assert top > 0.033, top  # measured 0.099 (sigma_a2): 20 bands of (51)
 
 
 def test_gradient_projection_lowers_the_joint_limit_index():
@@ -130,9 +130,10 @@ def test_gradient_projection_lowers_the_joint_limit_index():
     H_pi = np.mean([gpm.H(q) for q in q_pi])
     H_gp = np.mean([gpm.H(q) for q in q_gp])
     assert terminated
-    assert H_gp < 0.97 * H_pi, (H_gp, H_pi)
+    assert H_gp < 0.97 * H_pi, (H_gp, H_pi)  # measured 0.932
     assert gpm.H(q_gp[-1]) < gpm.H(q_pi[-1])
-    assert rms_gp < 1e-3 and rms_gp < rms_pi + 1e-4, (rms_gp, rms_pi)
+    # b_c lives in the null space, so tracking is as good as without it: measured 4.23e-5 against 4.20e-5 m
+    assert rms_gp < 1.3e-4 and rms_gp < 1.02 * rms_pi, (rms_gp, rms_pi)
 
 
 def test_gradient_projection_b_c_is_in_the_null_space():

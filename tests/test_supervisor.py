@@ -172,6 +172,19 @@ def test_qp_law_is_the_minimum_norm_solution_of_the_inequalities():
         np.testing.assert_allclose(d, best, atol=1e-6)
 
 
+def test_the_qp_law_reports_its_fallbacks():
+    """Two ranges on one joint that no q satisfies together: (25) is infeasible, the law falls back to (35), and
+    the supervisor says so every such sample (issue 9.13); the other laws never fall back."""
+    apart = [JointRange(["q1"], 0.0, 0.1, names=["low"]), JointRange(["q1"], 1.0, 0.1, names=["high"])]
+    _, _, infos, sup = joint_space_run([0.0, 0.0, 0.0], apart, [0.5, 0.0, 0.0], 50, law="qp", initial="reach")
+    fell = [i.fallback for i in infos]
+    assert all(i.active.all() for i in infos) and all(fell) and sup.law_fallbacks == len(infos) == 50
+    sup.reset()
+    assert sup.law_fallbacks == 0
+    _, _, infos, sup = joint_space_run([0.0, 0.0, 0.0], apart, [0.5, 0.0, 0.0], 50, law="pinv", initial="reach")
+    assert not any(i.fallback for i in infos) and sup.law_fallbacks == 0
+
+
 @pytest.mark.parametrize("law", ["transpose", "pinv", "qp"])
 def test_every_law_keeps_two_joint_limits(law):
     """Two joints driven into their limits at once: both held within eq. (51)."""

@@ -194,13 +194,13 @@ class ConstraintSet:
             by_kind[type(c)].append(c)
         self.robot = robot
         self.groups: list[Constraint] = []
-        self._slices: list[slice] = []
+        self.slices: list[slice] = []  # rows of each group (kind) in the set
         start = 0
         for kind in order:
             group = kind.concat(by_kind[kind])
             group.bind(robot)
             self.groups.append(group)
-            self._slices.append(slice(start, start + len(group)))
+            self.slices.append(slice(start, start + len(group)))
             start += len(group)
         self.names: tuple[str, ...] = tuple(n for g in self.groups for n in g.names)
         if len(set(self.names)) != len(self.names):
@@ -219,7 +219,7 @@ class ConstraintSet:
         self._steps: list[Step] = []
         self._others: list[tuple[Constraint, slice]] = []
         a0 = e0 = 0
-        for g, s, c, (a, e) in zip(self.groups, self._slices, compiled, sizes):
+        for g, s, c, (a, e) in zip(self.groups, self.slices, compiled, sizes):
             if not c:
                 self._others.append((g, s))
                 continue

@@ -13,12 +13,14 @@ class Path:
     """A path v(lambda) for lambda in [0, lambda_end].
 
     ``params`` names the constructor's arguments as a scenario file gives them: name -> vector length, or 0
-    for a number. The scenario loader reads exactly these keys, so a new path kind needs no loader change.
+    for a number; ``positive`` those that must be > 0. The scenario loader reads and checks exactly these keys,
+    so a new path kind needs no loader change.
     """
 
     m: int
     lambda_end: float
     params: dict[str, int] = {}
+    positive: tuple[str, ...] = ("lambda_end",)
 
     def __call__(self, lam: float) -> tuple[np.ndarray, np.ndarray]:
         """p_ref (m,) and dv/dlambda (m,) at ``lam``."""
@@ -33,6 +35,7 @@ class FigureEight(Path):
 
     m = 2
     params = {"center": 2, "radius": 0, "lambda_end": 0}
+    positive = ("radius", "lambda_end")
 
     def __init__(self, center, radius: float, lambda_end: float = 2 * math.pi):
         self.center = finite_array("figure-eight center", center, (2,))
@@ -56,6 +59,7 @@ class ModifiedHelix(Path):
 
     m = 3
     params = {"origin": 3, "radius": 0, "descent": 0, "lambda_end": 0}
+    positive = ("radius", "lambda_end")
 
     def __init__(self, origin, radius: float, descent: float, lambda_end: float = 4 * math.pi):
         self.origin = finite_array("helix origin", origin, (3,))

@@ -45,6 +45,12 @@ _ENV_KWARGS = ("scenario", "backend", "render_mode", "filter", "frame_skip", "co
                "report_timing")
 
 
+def _fill(st: ArmState, q, qdot, t: float, kin, J, ev) -> ArmState:
+    """``st`` (reused every period) holding this period's state."""
+    st.q, st.qdot, st.t, st.kin, st.J, st.sigma, st.grad, st.dsdt = q, qdot, t, kin, J, ev.sigma, ev.grad, ev.dsdt
+    return st
+
+
 class ArmEnv(gym.Env):
     """A scenario from ``envs/`` as a Gymnasium environment (see the module docstring for the spaces).
 
@@ -111,7 +117,7 @@ class ArmEnv(gym.Env):
         self.action_space = gym.spaces.Box(-1.0, 1.0, (n,), np.float32)
         self._build_observation_space()
         self._renderer = None
-        self._width, self._height = int(width), int(height)
+        self.render_size = (int(width), int(height))  # (width, height) of rgb_array renders, pixels
         self._action = np.zeros(n)
         self._applied = np.empty(n)
         self.last_qdot = np.zeros(n)
@@ -119,6 +125,7 @@ class ArmEnv(gym.Env):
         self._state = ArmState(None, None, 0.0, None, None, None, None, None)
         self._step = 0
         self._kin = self._ev = None
+        self._filter_owner = None
         if self.render_mode is not None:
             try:
                 self._renderer = self._make_renderer()
@@ -164,11 +171,49 @@ class ArmEnv(gym.Env):
         o[L["sigma"]] = self._ev.sigma
         return np.clip(o, self._obs_lo, self._obs_hi).astype(np.float32)
 
+    # ------------------------------------------------------------------ what the loop holds (read-only)
+    @property
+    def kinematics(self):
+        """Forward kinematics (``smgym.robots.KinState``: point positions and Jacobians) at the current q."""
+        return self._kin
+
+    @property
+    def evaluation(self):
+        """The constraints at the current state (``smgym.constraints.Evaluation``: sigma (N,), grad (N, n),
+        dsdt (N,)); fresh arrays each control period."""
+        return self._ev
+
+    @property
+    def elapsed_steps(self) -> int:
+        """Control periods since the reset (the time is ``elapsed_steps * dt`` s)."""
+        return self._step
+
+    @property
+    def last_command(self) -> np.ndarray:
+        """The joint velocity commanded by the last action, a * v_max (n,) rad/s (a copy)."""
+        return self._action.copy()
+
+    @property
+    def filter_owner(self):
+        """The wrapper (``SafetyFilter``) that installed the current filter, or None."""
+        return self._filter_owner
+
     # ------------------------------------------------------------------ filter slot
-    def set_filter(self, filter: str | Filter | None, **params: Any) -> Filter:
-        """Install a filter in the control loop ("sliding-mode", "none", or a Filter), from the next control
-        period on. A filter made by name starts from its initial state; ``reset`` resets any filter."""
+    def set_filter(self, filter: str | Filter | None, *, owner: Any = None, replace: bool = False,
+                   **params: Any) -> Filter:
+        """Install a filter in the control loop ("sliding-mode", "cbf-qp", "none", or a Filter), from the next
+        control period on, for every later step of this environment. A filter made by name starts from its
+        initial state; ``reset`` resets any filter.
+
+        ``owner`` records who installed it (a ``SafetyFilter`` passes itself). A filter installed by a wrapper
+        is replaced only with ``replace=True`` (else ValueError): that wrapper's ``active`` then turns False.
+        """
+        held = self._filter_owner
+        if held is not None and held is not owner and not replace:
+            raise ValueError(f"the control loop already holds the {self.filter.name!r} filter installed by {held!r}; "
+                             "pass replace=True to replace it (that wrapper then reports nothing)")
         self.filter = make_filter(filter, self.scenario, **params)
+        self._filter_owner = owner
         return self.filter
 
     # ------------------------------------------------------------------ gym API
@@ -187,8 +232,11 @@ class ArmEnv(gym.Env):
         self.filter.reset()
         self._step = 0
         self._action_clipped_total = 0
-        self._evaluate()
-        sigma = self._ev.sigma
+        q, qd = self.backend.read()
+        self._kin = kin = self.robot.forward(q)
+        self._ev = ev = self.constraints.evaluate(kin, 0.0)
+        self.filter.check_start(_fill(self._state, q, qd, 0.0, kin, self.point.jacobian(kin), ev))
+        sigma = ev.sigma
         info = self._info(cost=self._violation_sum(sigma), max_violation=max(0.0, float(sigma.max(initial=0.0))),
                           clipped=0, speed_clipped=0, filter_ns=0, steps=1)
         if self.render_mode == "human":
@@ -236,8 +284,7 @@ class ArmEnv(gym.Env):
         q, qd = read()
         while k < frame_skip:
             k += 1
-            st.q, st.qdot = q, qd
-            st.t, st.kin, st.J, st.sigma, st.grad, st.dsdt = step * dt, kin, jac(kin), ev.sigma, ev.grad, ev.dsdt
+            _fill(st, q, qd, step * dt, kin, jac(kin), ev)
             t0 = perf()
             qdot, scale = filt(st, qdot_cmd)
             filter_ns += perf() - t0
@@ -274,11 +321,6 @@ class ArmEnv(gym.Env):
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action has non-finite entries at {np.flatnonzero(~np.isfinite(a)).tolist()}: {a}")
         return a
-
-    def _evaluate(self) -> None:
-        q, _ = self.backend.read()
-        self._kin = self.robot.forward(q)
-        self._ev = self.constraints.evaluate(self._kin, self._step * self.dt)
 
     def _info(self, *, cost, max_violation, clipped, speed_clipped, filter_ns, steps, error=None) -> dict:
         target, _ = self.task.target()

@@ -37,12 +37,12 @@ def track(env, settle: float = 0.5) -> Rollout:
     clipped = 0
     unsupervised: set = set()
     while True:
-        kin = env._kin
+        kin = env.kinematics
         p_ref, dv = env.task.reference()
         qdot_cmd = sc.resolver(point.jacobian(kin)).pinv @ sc.controller.command(point.position(kin), p_ref, dv)
         _, _, terminated, truncated, info = env.step(qdot_cmd / env.v_max)
         clipped += info["action_clipped"]
-        top = np.maximum(top, env._ev.sigma)
+        top = np.maximum(top, env.evaluation.sigma)
         unsupervised.update(info["filter"].get("unsupervised", ()))
         times.append(info["t"])
         errors.append(info["tracking_error"])

@@ -61,14 +61,15 @@ class Viewer:
         else:
             self.client, self.arm = connect_arm(env.scenario, gui)
             self._own = True
-        self.drawing, self.camera = build_scene(self.client, env.scenario, width=env._width, height=env._height)
+        self.drawing, self.camera = build_scene(self.client, env.scenario, width=env.render_size[0],
+                                                 height=env.render_size[1])
         self._last = None
 
     def render(self) -> np.ndarray | None:
         env = self.env
         if self.arm is not None:
             self.arm.reset(env.backend.read()[0])
-        self.drawing.update(env._step * env.dt)
+        self.drawing.update(env.elapsed_steps * env.dt)
         if env.task.kind == "reach":
             self.drawing.set_goal(embed(env.point.axes, env.task.goal))
         if not self.gui:

@@ -65,6 +65,10 @@ class Filter:
     def reset(self) -> None:
         """Back to the initial state (called by the environment's reset)."""
 
+    def check_start(self, state: ArmState) -> None:
+        """Called by the environment's reset with the initial state: raise if the filter refuses to start there
+        (the sliding-mode filter outside its constraints, unless told to drive the arm in). Default: accept."""
+
     def __call__(self, state: ArmState, qdot_cmd: np.ndarray) -> tuple[np.ndarray, float]:
         """Joint velocity to apply (n,) rad/s and the task time-scale in [0, 1]."""
         raise NotImplementedError

@@ -124,10 +124,11 @@ class _Form:
             self.b[m_eq + N:] = -np.concatenate([vmax, vmax])
             self.a = np.zeros(n)
 
-    def solve(self, qdot_cmd: np.ndarray, J: np.ndarray, w: float, H_changed: bool):
-        """Solve with the rows already in G, rhs and Aeq (and bu/bl of the equality rows). (x or None, status)."""
+    def solve(self, qdot_cmd: np.ndarray, J: np.ndarray, w: float):
+        """Solve with the rows already in G, rhs and Aeq (and bu/bl of the equality rows). (x or None, status).
+        The penalty form's H = I + w J^T J is rebuilt from this period's J."""
         n, N, m_eq = self.n, self.N, self.m_eq
-        if self.penalty and H_changed:
+        if self.penalty:
             H = self.H
             np.dot(J.T, J, out=H)
             H *= w
@@ -287,7 +288,7 @@ class CBFQPFilter(Filter):
             target = form.bu[self.n + self.N:]
             np.dot(J, qdot_cmd, out=target)
             form.bl[self.n + self.N:] = target
-        return form.solve(qdot_cmd, J, self.task_weight, True)
+        return form.solve(qdot_cmd, J, self.task_weight)
 
     def active(self) -> list[str]:
         """Names of the constraints whose row is active (slack <= 1e-9) at the last solution."""

@@ -58,7 +58,7 @@ class SlidingModeFilter(Filter):
         p = dataclasses.replace(sc.supervisor, **params)
         self.mode = mode
         self.names = sc.constraints.names
-        self.supervisor = SlidingModeSupervisor(sc.constraints.K, self.n, p)
+        self.supervisor = SlidingModeSupervisor(sc.constraints.K, self.n, p, names=sc.constraints.names)
         self.chattering_bound = self.supervisor.chattering_bound
         self._null = NullSpace(sc.resolver)
         self._eye = np.eye(self.n)
@@ -66,6 +66,11 @@ class SlidingModeFilter(Filter):
     def reset(self) -> None:
         self.supervisor.reset()
         self.stops = 0
+
+    def check_start(self, state: ArmState) -> None:
+        """Refuse an initial state outside the constraints unless the supervisor may drive it in
+        (``initial="reach"``): InitialStateError naming the constraints (``SlidingModeSupervisor.check_initial``)."""
+        self.supervisor.check_initial(state.sigma)
 
     def __call__(self, state: ArmState, qdot_cmd: np.ndarray) -> tuple[np.ndarray, float]:
         if self.mode == "task":
@@ -75,10 +80,13 @@ class SlidingModeFilter(Filter):
             B = self._eye
         sup = self.supervisor
         qdot = sup.step(state.sigma, state.grad, state.dsdt, B, qdot_cmd)
-        if sup.time_scale != 1.0 or sup._b.peak != 0.0:  # else q_dot = 1 * q_dot_cmd + B 0, the command itself
+        info = sup.info
+        if info.blocked is not None:
+            self.stops += 1
+        # an intervention changes the applied velocity or the time scale; without B b_SM and with f_AR = 1 and no
+        # block the output is 1 * q_dot_cmd, the command itself
+        if sup.time_scale != 1.0 or (info.corrected and (qdot != qdot_cmd).any()):
             self.interventions += 1
-            if sup.info.blocked is not None:
-                self.stops += 1
         return qdot, sup.time_scale
 
     def diagnostics(self) -> dict:
@@ -97,4 +105,5 @@ class SlidingModeFilter(Filter):
             "stops": self.stops,
             "b_sm_norm": math.sqrt(float(b @ b)),
             "u_lower": float(info.u_lower),
+            "law_fallbacks": sup.law_fallbacks,
         }

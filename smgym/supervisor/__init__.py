@@ -4,10 +4,11 @@ from .autoregulation import AutoRegulation
 from .blocking import Blocking
 from .laws import MinNormQP, make_law, pinv, transpose
 from .lowpass import LowPass
-from .params import LAWS, SupervisorParams, check_filter
+from .params import INITIAL, LAWS, SupervisorParams, check_filter
 from .supervisor import InitialStateError, NoFilter, SlidingModeSupervisor, StepInfo
 
 __all__ = [
+    "INITIAL",
     "LAWS",
     "AutoRegulation",
     "Blocking",

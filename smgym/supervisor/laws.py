@@ -12,11 +12,6 @@ from collections.abc import Callable
 
 import numpy as np
 
-try:
-    import daqp
-except ImportError:  # pragma: no cover - daqp is a declared dependency
-    daqp = None
-
 
 def transpose(L: np.ndarray) -> np.ndarray:
     """eq. (36): d = -L^T 1_h. No inverse; its bound (37) divides by eig_min(L L^T)."""
@@ -33,12 +28,21 @@ def pinv(L: np.ndarray, rcond: float = 1e-9) -> np.ndarray:
 
 
 class MinNormQP:
-    """eq. (25): d = argmin ||d||^2 subject to L d <= -1_h, solved by daqp; falls back to eq. (35)."""
+    """eq. (25): d = argmin ||d||^2 subject to L d <= -1_h, solved by daqp; falls back to eq. (35).
+
+    daqp is imported here, when the qp law is first made, not with the module: the other laws need numpy only.
+
+    Attributes:
+        fell_back: whether the last call fell back to eq. (35) (the QP was infeasible or failed).
+    """
 
     def __init__(self) -> None:
-        if daqp is None:  # pragma: no cover
-            raise ImportError("the qp law needs daqp (pip install daqp)")
-        self.fallbacks = 0
+        try:
+            import daqp
+        except ImportError:  # pragma: no cover - daqp is a declared dependency
+            raise ImportError("the qp law (eq. 25) needs daqp (pip install daqp)") from None
+        self._solve = daqp.solve
+        self.fell_back = False
 
     def __call__(self, L: np.ndarray) -> np.ndarray:
         n = L.shape[1]
@@ -47,11 +51,9 @@ class MinNormQP:
         upper = np.full(h, -1.0)
         lower = np.full(h, -1e30)
         sense = np.zeros(h, dtype=np.intc)
-        d, _, flag, _ = daqp.solve(np.eye(n), np.zeros(n), A, upper, lower, sense)
-        if flag < 1:  # infeasible (dependent, conflicting rows) or failed: least squares instead
-            self.fallbacks += 1
-            return pinv(L)
-        return np.asarray(d)
+        d, _, flag, _ = self._solve(np.eye(n), np.zeros(n), A, upper, lower, sense)
+        self.fell_back = flag < 1  # infeasible (dependent, conflicting rows) or failed: least squares instead
+        return pinv(L) if self.fell_back else np.asarray(d)
 
 
 def make_law(name: str) -> Callable[[np.ndarray], np.ndarray]:

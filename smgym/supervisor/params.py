@@ -82,19 +82,20 @@ class SupervisorParams:
         return max(1, math.ceil(self.block_time / self.Ts - 1e-9))
 
 
-def check_filter(name: str, cutoff: float, Ts: float) -> None:
+def check_filter(name: str, cutoff: float, Ts: float, *, ts_name: str = "Ts", warn: bool = True) -> None:
     """Sec. 5.1.4: the Euler first-order filter needs Ts << pi / cutoff.
 
     Ts * cutoff >= 1 puts the discrete pole 1 - Ts * cutoff at or below zero: the filter no longer smooths
-    (it oscillates, and diverges past 2). That is an error. Above pi / 10 it is a warning.
+    (it oscillates, and diverges past 2). That is an error. Above pi / 10 it is a warning (unless ``warn`` is
+    off). ``ts_name`` is how the message names Ts (a scenario file keeps it in [simulation]).
     """
     x = Ts * cutoff
     if x >= 1.0:
         raise ValueError(
-            f"Ts * {name} = {Ts} * {cutoff} = {x:.3g} >= 1: the Euler filter of eq. (40) is not a low-pass; "
+            f"{ts_name} * {name} = {Ts} * {cutoff} = {x:.3g} >= 1: the Euler filter of eq. (40) is not a low-pass; "
             f"Sec. 5.1.4 requires Ts << pi / {name} (use Ts <= {0.1 * math.pi / cutoff:.3g} s)"
         )
-    if x > 0.1 * math.pi:
+    if warn and x > 0.1 * math.pi:
         warnings.warn(
             f"Ts * {name} = {x:.3g} > pi / 10: Sec. 5.1.4 asks for Ts << pi / {name}; expect a distorted filter",
             stacklevel=3,

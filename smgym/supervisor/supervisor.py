@@ -14,13 +14,14 @@ blocked = "violation", which takes precedence over "repeated").
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
 from .._checks import per_item
 from .autoregulation import AutoRegulation
 from .blocking import Blocking
-from .laws import make_law
+from .laws import MinNormQP, make_law
 from .lowpass import LowPass
 from .params import SupervisorParams
 
@@ -46,15 +47,17 @@ class StepInfo:
         sv_min: smallest singular value of nabla sigma^T B over the active set (inf if none active; nan when
             several are active and ``report_bound`` is off).
         u_lower: lower bound on u_plus from (37) or (34), 0 if none active, nan if not estimated.
+        corrected: B b_SM was added to the command in this sample (b_SM was not exactly 0).
+        fallback: the qp law (eq. 25) was infeasible in this sample and fell back to eq. (35).
     """
 
     __slots__ = (
         "phi", "sigma_dot", "active", "unsupervised", "u", "f_ar", "time_scale", "blocked", "reaching",
-        "sv_min", "u_lower",
+        "sv_min", "u_lower", "corrected", "fallback",
     )
 
     def __init__(self, phi, sigma_dot, active, unsupervised, u, f_ar, time_scale, blocked, reaching, sv_min,
-                 u_lower):
+                 u_lower, corrected=False, fallback=False):
         self.phi = phi
         self.sigma_dot = sigma_dot
         self.active = active
@@ -66,6 +69,8 @@ class StepInfo:
         self.reaching = reaching
         self.sv_min = sv_min
         self.u_lower = u_lower
+        self.corrected = corrected
+        self.fallback = fallback
 
 
 _NONE = np.zeros(0, dtype=int)
@@ -90,9 +95,13 @@ class SlidingModeSupervisor:
         K: approach parameter per constraint (s), scalar or (N,), eq. (39).
         n: number of joints.
         params: the other settings.
+        names: the constraints' names (N,), for messages (default "#0", "#1", ...).
+
+    Attributes:
+        law_fallbacks: samples since the reset in which the qp law fell back to eq. (35).
     """
 
-    def __init__(self, K, n: int, params: SupervisorParams):
+    def __init__(self, K, n: int, params: SupervisorParams, names: Sequence[str] | None = None):
         K = np.asarray(K, dtype=float)
         self.N = K.size if K.ndim else 1
         self.K = per_item("K", K, self.N)
@@ -100,12 +109,16 @@ class SlidingModeSupervisor:
             if not (math.isfinite(k) and k > 0.0):
                 raise ValueError(f"K of constraint {i} must be a positive finite number, got {k!r}")
         self.n = int(n)
+        self.names = tuple(f"#{i}" for i in range(self.N)) if names is None else tuple(names)
+        if len(self.names) != self.N:
+            raise ValueError(f"names must have {self.N} entries (one per constraint), got {len(self.names)}")
         self.params = params
         self.Ts = params.Ts
         self.u_plus = params.u_plus
         self.alpha = params.alpha
         self._alpha_K = params.alpha * self.K
         self._law = make_law(params.law)
+        self._qp = self._law if isinstance(self._law, MinNormQP) else None  # the only law that can fall back
         self._gram_bound = params.law == "transpose"  # its bound (37) divides by eig_min(L L^T)
         self._K_Ts = self.K / params.Ts
         self._report = params.report_bound
@@ -131,6 +144,7 @@ class SlidingModeSupervisor:
         self._blocking.reset()
         self._first = True
         self._reaching = False
+        self.law_fallbacks = 0
         self.time_scale = 1.0
         self.info: StepInfo | None = None
 
@@ -142,6 +156,11 @@ class SlidingModeSupervisor:
     @property
     def f_ar(self) -> float:
         return self._ar.f
+
+    @property
+    def idle(self) -> bool:
+        """b_SM is exactly 0: with f_AR = 1 and no block, the next sample returns the command unchanged."""
+        return self._b.peak == 0.0
 
     # ------------------------------------------------------------------ the sample
     def step(self, sigma: np.ndarray, grad: np.ndarray, dsdt: np.ndarray, B: np.ndarray,
@@ -178,13 +197,14 @@ class SlidingModeSupervisor:
         if not math.isfinite(phi_max):  # NaN or inf anywhere in the inputs reaches phi
             self._finite_error(sigma, grad, dsdt, B, qdot_cmd)
         if self._first:
-            self._initial(sigma)
+            self.check_initial(sigma)
 
         active = np.zeros(N, dtype=bool)
         idx = unsupervised = _NONE
         u = None
         sv_min, u_lower = math.inf, 0.0
         stop = None
+        fallback = False
         # the guard (beyond the paper, SupervisorParams.block_violation): constraints beyond it count as active
         over = self._guard is not None and not self._reaching and np.greater(sigma, self._guard, out=self._over).any()
         if phi_max > 0.0 or over:
@@ -216,6 +236,9 @@ class SlidingModeSupervisor:
                 aK = self._alpha_K[idx]
                 L = aK[:, None] * GB  # L_g phi, eq. (42)
                 d = self._law(L)
+                if self._qp is not None and self._qp.fell_back:
+                    fallback = True
+                    self.law_fallbacks += 1
                 norm = math.sqrt(float(d @ d))
                 if norm > 0.0:
                     u = (self.u_plus / norm) * d
@@ -246,7 +269,7 @@ class SlidingModeSupervisor:
         self._first = False
         self.time_scale = 0.0 if stop is not None else f
         self.info = StepInfo(phi, sdot, active, unsupervised, u, f, self.time_scale, stop, self._reaching,
-                             sv_min, u_lower)
+                             sv_min, u_lower, Bb is not None, fallback)
         return qdot
 
     # ------------------------------------------------------------------ pieces
@@ -290,15 +313,19 @@ class SlidingModeSupervisor:
             lf += float(self._K_Ts[i]) * (sd - float(self._grad_prev[i] @ qdot) - float(self._dsdt_prev[i]))
         return max(lf, 0.0) / (aK * g_norm)
 
-    def _initial(self, sigma: np.ndarray) -> None:
+    def check_initial(self, sigma: np.ndarray) -> None:
+        """The initial state's constraint values (N,): raise InitialStateError naming the constraints outside
+        (sigma > initial_tol) when ``params.initial`` is "raise"; with "reach", drive the state in (footnote 4).
+        Called by the first sample after a reset; an environment calls it at reset, before any step."""
         outside = np.flatnonzero(sigma > self.params.initial_tol)
         if outside.size == 0:
             return
         if self.params.initial == "raise":
-            listed = ", ".join(f"#{i}: sigma={sigma[i]:.4g}" for i in outside)
+            listed = ", ".join(f"{self.names[i]}: sigma = {sigma[i]:.4g}" for i in outside)
             raise InitialStateError(
-                f"initial state outside the allowed set ({listed}); fix q0, or set initial='reach' to drive "
-                f"it in (footnote 4)"
+                f"initial state outside the allowed set ({listed}); start inside, or let the supervisor drive it "
+                f"in (footnote 4) with initial='reach' (gym.make(..., initial='reach'), smgym run --set "
+                f"initial=reach, or initial = \"reach\" in [supervisor])"
             )
         self._reaching = True
 
