@@ -61,16 +61,20 @@ def _print_summary(s: dict, timing: dict) -> None:
             print(f"  {n:<12} {s['max_sigma'][n]:>11.2e} {bound[n]:>11.2e}{flag}")
 
 
+def _runnable() -> dict[str, bool]:
+    """Every scenario name -> whether `smgym run` simulates it (a tracking scenario, with a [reference] path)."""
+    return {name: scenario.load(name).reference is not None for name in scenario.available()}
+
+
 def _list() -> None:
     from .envs import ENV_IDS
 
     ids = {name: env_id for env_id, name in ENV_IDS.items()}
-    names = scenario.available()
-    width = max(map(len, names), default=0)
+    runnable = _runnable()
+    width = max(map(len, runnable), default=0)
     print("scenarios (run: `smgym run NAME` simulates its case study; env: a reach task, an environment only):")
-    for name in names:
-        kind = "run" if scenario.load(name).reference is not None else "env"
-        print(f"  {name:<{width}}  {kind}  {ids.get(name, '')}".rstrip())
+    for name, run in runnable.items():
+        print(f"  {name:<{width}}  {'run' if run else 'env'}  {ids.get(name, '')}".rstrip())
     print("Gymnasium ids (gym.make):")
     for env_id, name in ENV_IDS.items():
         print(f"  {env_id}  (scenario {name})")
@@ -79,7 +83,7 @@ def _list() -> None:
 def _reach_error(sc) -> str:
     from .envs import ENV_IDS
 
-    runnable = [n for n in scenario.available() if scenario.load(n).reference is not None]
+    runnable = [name for name, run in _runnable().items() if run]
     env = next((f"; run it as the environment {i} (gym.make)" for i, n in ENV_IDS.items() if n == sc.name), "")
     return (f"{sc.name} is a reach task (goals drawn at reset, no [reference] path to track): `smgym run` simulates "
             f"tracking scenarios, {runnable}{env}")
