@@ -163,7 +163,7 @@ def test_one_wrapper_per_control_loop():
     base = gym.make("smgym/Planar6R-Reach-v0", backend="kinematic", frame_skip=1)
     inner = SafetyFilter(base, "sliding-mode", mode="joint")
     assert inner.active and base.unwrapped.filter is inner.filter
-    with pytest.raises(ValueError, match="already holds the 'sliding-mode' filter of another SafetyFilter"):
+    with pytest.raises(ValueError, match="already holds the 'sliding-mode' filter of <SafetyFilter"):
         SafetyFilter(inner, "cbf-qp")
     with pytest.raises(ValueError, match="already holds"):
         SafetyFilter(base, "cbf-qp")  # a sibling on the same env, not in the chain

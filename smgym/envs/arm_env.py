@@ -210,8 +210,8 @@ class ArmEnv(gym.Env):
         """
         held = self._filter_owner
         if held is not None and held is not owner and not replace:
-            raise ValueError(f"the control loop already holds the {self.filter.name!r} filter installed by {held!r}; "
-                             "pass replace=True to replace it (that wrapper then reports nothing)")
+            raise ValueError(f"this environment's control loop already holds the {self.filter.name!r} filter of "
+                             f"{held!r}; pass replace=True to replace it (that wrapper then reports nothing)")
         self.filter = make_filter(filter, self.scenario, **params)
         self._filter_owner = owner
         return self.filter

@@ -71,14 +71,9 @@ class SafetyFilter(gym.Wrapper):
             raise TypeError(f"SafetyFilter needs an smgym environment (gym.make('smgym/...')) with a constraint "
                             f"interface; {type(base).__name__} has none")
         made = filter_for(base.scenario, filter, mode, **params)
-        held = base.filter_owner
-        if held is not None and not replace:
-            raise ValueError(f"this environment's control loop already holds the {base.filter.name!r} filter of "
-                             f"another SafetyFilter ({held!r}); pass replace=True to replace it (that wrapper then "
-                             "reports nothing)")
         super().__init__(env)
-        self._previous = (base.filter, held)
-        self.filter = base.set_filter(made, owner=self, replace=replace)
+        self._previous = (base.filter, base.filter_owner)
+        self.filter = base.set_filter(made, owner=self, replace=replace)  # refuses another wrapper's loop
         self.mode = mode
         self._count = 0
 
