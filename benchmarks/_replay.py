@@ -16,10 +16,10 @@ from smgym.filters import ArmState, Filter
 
 
 def record(env_id: str, filt: Filter, source: str, periods: int, seed: int = 0,
-           backend: str = "kinematic") -> list[tuple[ArmState, np.ndarray]]:
+           backend: str = "kinematic", env_kwargs: dict | None = None) -> list[tuple[ArmState, np.ndarray]]:
     """``periods`` control periods of ``source`` (a name in ``smgym.sources.SOURCES``) on ``env_id`` under
-    ``filt``, resetting at episode ends (``smgym.stress.run``)."""
-    return stress.run(env_id, source, filt, periods=periods, seed=seed, backend=backend,
+    ``filt``, resetting at episode ends (``smgym.stress.run``; ``env_kwargs`` go to ``gym.make``)."""
+    return stress.run(env_id, source, filt, periods=periods, seed=seed, backend=backend, env_kwargs=env_kwargs,
                       keep_states=True).states[:periods]
 
 

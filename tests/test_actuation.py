@@ -57,6 +57,49 @@ def test_stopping_distance_is_where_a_braked_joint_comes_to_rest():
     np.testing.assert_allclose(braking_K(K, np.array([1.0, 1.0, -1.0]), np.array([0.05, 0.3, 0.3])), [0.1, 0.3, 0.1])
 
 
+def _braking_by_numpy(sigma, grad, dsdt, K, qdot, actual, coef):
+    """eq. (39) with room to brake, written out in numpy: sdot, phi, ahead."""
+    sdot = grad @ qdot + dsdt
+    dist = np.maximum(grad @ (coef * qdot * np.abs(qdot)), grad @ (coef * actual * np.abs(actual)))
+    return sdot, sigma + np.maximum(K * sdot, dist), sigma + np.maximum(dist, 0.0)
+
+
+def test_the_compiled_kernels_match_numpy_and_their_python_source():
+    """smgym.control.kernels against the same formulas as numpy expressions (to 1e-12) and against their own source
+    run as plain Python (bit for bit: what runs without numba); NaN inputs reach the result."""
+    from smgym.control import kernels
+
+    rng = np.random.default_rng(3)
+    n, N = 7, 27
+    lim = RateLimiter(rng.uniform(1.0, 3.0, n), rng.uniform(5.0, 50.0, n), 1e-3)
+    for _ in range(20):
+        lim.reset(rng.uniform(-1.0, 1.0, n))
+        qdot = rng.uniform(-4.0, 4.0, n)
+        want = lim.last + min(1.0, 1.0 / np.max(np.abs(qdot - lim.last) / lim.step)) * (qdot - lim.last)
+        got = qdot.copy()
+        s = lim.toward(got)
+        np.testing.assert_allclose(got, np.clip(want, -lim.vmax, lim.vmax), rtol=0, atol=1e-12)
+        assert np.all(np.abs(got - lim.last) <= lim.step) and s == lim.scale <= 1.0
+        sigma, grad, dsdt, K = rng.normal(size=N), rng.normal(size=(N, n)), rng.normal(size=N), rng.uniform(.01, .1, N)
+        lim.measured(rng.uniform(-1.0, 1.0, n))
+        sdot, phi, ahead, top = lim.braking_phi(sigma, grad, dsdt, K, got, 0.5)
+        coef = 1.0 / (2 * 0.5 * lim.acceleration)
+        for a, b in zip((sdot, phi, ahead), _braking_by_numpy(sigma, grad, dsdt, K, got, lim.actual, coef)):
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
+        assert top == phi.max()
+        J, cmd = rng.normal(size=(3, n)), rng.normal(size=n)
+        v = J @ cmd
+        rho = float(np.clip((J @ got) @ v / (v @ v), 0.0, 1.0))
+        assert abs(kernels.task_progress(J, got, cmd, 1.0) - rho) < 1e-12
+        if hasattr(kernels.braking_phi, "py_func"):  # compiled: the plain-Python source gives the same bits
+            out = [np.empty(N) for _ in range(3)]
+            py_top = kernels.braking_phi.py_func(sigma, grad, dsdt, K, got, lim.actual, coef, *out)
+            assert py_top == top and all(np.array_equal(x, y) for x, y in zip(out, (sdot, phi, ahead)))
+    grad[2, 4] = np.nan
+    assert np.isnan(lim.braking_phi(sigma, grad, dsdt, K, got, 0.5)[3])
+    assert kernels.task_progress(J, got, np.zeros(n), 0.7) == 0.7
+
+
 def test_scenarios_carry_acceleration_limits_and_the_loader_checks_them():
     assert scenario.load("panda-reach").robot.limits.acceleration.tolist() == FRANKA_QDDOT_MAX
     for name in ("paper-6r", "paper-puma560", "planar6r-reach", "iiwa-track"):

@@ -46,7 +46,7 @@ def test_the_check_finds_a_private_read(tmp_path):
 BLOCKER = """
 import importlib.abc, sys
 BLOCK = {"gymnasium", "pybullet", "pybullet_data", "daqp", "quadprog", "matplotlib", "fcl", "torch",
-         "stable_baselines3", "imageio", "PIL"}
+         "stable_baselines3", "imageio", "PIL", "numba", "llvmlite"}
 
 class Blocker(importlib.abc.MetaPathFinder):
     def find_spec(self, name, path=None, target=None):

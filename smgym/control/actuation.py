@@ -7,17 +7,18 @@ each joint's velocity from the last one it applied by at most a_max dt per perio
 
 ``RateLimiter`` is that interface, used twice with the same formula: by the environment, between the filter and
 the motors (``actuation="limited"``), and by a filter that knows the limits, to predict the velocity the joints
-will really reach. ``braking_phi`` (the sliding-mode filter's surface, eq. 39) and ``braking_K`` (the same relation
-as an approach parameter, for the QP's rows) leave a constraint room to stop under them.
+will really reach. ``RateLimiter.braking_phi`` (the sliding-mode filter's surface, eq. 39) and ``braking_K`` (the
+same relation as an approach parameter, for the QP's rows) leave a constraint room to stop under them. The loops
+over joints and rows are compiled (``smgym.control.kernels``).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from . import kernels
+
 ACTUATION = ("ideal", "limited")
-_INSIDE = 1.0 - 1e-12  # a scaled change stays this far inside the box, so rounding never takes it past
-_max = np.maximum.reduce  # a max without ndarray.max's Python wrapper (hot path)
 BRAKE_SHARE = 0.5  # the default share of the joints' braking that a braking-aware K counts on (measured choice)
 
 
@@ -47,11 +48,11 @@ class RateLimiter:
         self.step = self.acceleration * self.dt  # rad/s per period
         self.last = np.zeros(n)
         self.actual = np.zeros(n)
-        self._lo, self._hi, self._change, self._w = np.empty(n), np.empty(n), np.empty(n), np.empty((2, n))
+        self._lo, self._hi, self._ahead = np.empty(n), np.empty(n), np.empty(0)
         self._inv_step = 1.0 / self.step
         self._neg_vmax = -self.vmax
         self._half_over_a = 0.5 / self.acceleration
-        self._share, self._coef = 1.0, self._half_over_a
+        self._share, self._coef_share = 1.0, self._half_over_a
         self.limited = 0
         self.scale = 1.0
 
@@ -102,16 +103,14 @@ class RateLimiter:
         committing it. Unlike ``reachable`` (each joint clipped on its own), it keeps the change's direction, so a
         correction in the task's null space stays there while it is rate-limited; then within +-v_max. Returns s (also
         in ``scale``)."""
-        change = np.subtract(qdot, self.last, out=self._change)
-        big = float(_max(np.abs(change) * self._inv_step))
-        self.scale = 1.0
-        if big > 1.0:
-            self.scale = _INSIDE / big  # just inside the box: last + s change must not round past it
-            change *= self.scale
-            np.add(self.last, change, out=qdot)
-        np.maximum(qdot, self._neg_vmax, out=qdot)  # and within +-v_max, as the interface keeps it (two ufuncs:
-        np.minimum(qdot, self.vmax, out=qdot)  # np.clip's Python wrapper costs more than both)
+        self.scale = kernels.toward(qdot, self.last, self._inv_step, self.vmax)
         return self.scale
+
+    def _coef(self, share: float) -> np.ndarray:
+        """1 / (2 share a_max) (n,) s^2/rad, kept for the last share asked."""
+        if share != self._share:
+            self._share, self._coef_share = share, self._half_over_a / share
+        return self._coef_share
 
     def stopping_distance(self, grad: np.ndarray, qdot: np.ndarray, share: float,
                           other: np.ndarray | None = None) -> np.ndarray:
@@ -120,26 +119,22 @@ class RateLimiter:
         rad, so row i moves by sum_j grad_ij q_dot_j |q_dot_j| / (2 share a_max_j) (to first order; ``share`` < 1
         leaves room for the curvature of sigma and for an arm that brakes slower than its limits). With ``other``
         (n,), a second velocity, the larger of the two distances per row."""
-        w = self._w
-        w[0] = qdot
-        w[1] = qdot if other is None else other
-        run = np.abs(w)
-        run *= w
-        if share != self._share:
-            self._share, self._coef = share, self._half_over_a / share
-        run *= self._coef
-        d = grad @ run.T
-        return np.maximum(d[:, 0], d[:, 1])
+        out = np.empty(grad.shape[0])
+        return kernels.stopping_distance(grad, qdot, qdot if other is None else other, self._coef(share), out)
 
-
-def braking_phi(sigma: np.ndarray, K: np.ndarray, sdot: np.ndarray, distance: np.ndarray) -> np.ndarray:
-    """phi (N,) of eq. (39) with room to brake: sigma_i + max(K_i sdot_i, distance_i), ``distance`` the rows'
-    stopping distances (``RateLimiter.stopping_distance``). Where sdot_i > 0 it is sigma_i + K_eff sdot_i with
-    K_eff = ``braking_K``; it is never below the paper's phi."""
-    phi = K * sdot
-    np.maximum(phi, distance, out=phi)
-    phi += sigma
-    return phi
+    def braking_phi(self, sigma: np.ndarray, grad: np.ndarray, dsdt: np.ndarray, K: np.ndarray, qdot: np.ndarray,
+                    share: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """phi (N,) of eq. (39) with room to brake for the velocity ``qdot`` (n,) about to be sent: sigma_i + max(K_i
+        sdot_i, D_i), D_i the row's ``stopping_distance`` at ``share`` from ``qdot`` or ``actual``, whichever runs on
+        further. Where sdot_i > 0 it is sigma_i + K_eff sdot_i with K_eff = ``braking_K``; it is never below the
+        paper's phi. Returns (sdot (N,) 1/s, phi (N,), ahead (N,) = sigma + max(D, 0), where a stop would end (the
+        limiter's own array, valid until its next call), max phi (NaN if some phi is))."""
+        N = grad.shape[0]
+        if self._ahead.shape[0] != N:
+            self._ahead = np.empty(N)
+        sdot, phi = np.empty(N), np.empty(N)
+        top = kernels.braking_phi(sigma, grad, dsdt, K, qdot, self.actual, self._coef(share), sdot, phi, self._ahead)
+        return sdot, phi, self._ahead, top
 
 
 def braking_K(K: np.ndarray, sdot: np.ndarray, distance: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..control import kernels
 from ..robots.chain import KinState
 
 
@@ -80,15 +81,11 @@ class Filter:
 
 def task_progress(J: np.ndarray, qdot: np.ndarray, qdot_cmd: np.ndarray, default: float) -> float:
     """The task time-scale that matches a filtered velocity: how far ``qdot`` (n,) rad/s moves the task along the
-    command's task velocity J q_dot_cmd, (J q_dot . J q_dot_cmd) / |J q_dot_cmd|^2 in [0, 1] (``default`` when the
-    command does not move the task). A filter whose output the joints' limits slow down (or a stop still braking)
-    returns it, so the reference waits for the arm instead of running ahead of it."""
-    v_cmd = J @ qdot_cmd
-    vv = v_cmd @ v_cmd
-    if vv == 0.0:
-        return default
-    rho = float(((J @ qdot) @ v_cmd) / vv)
-    return 0.0 if rho < 0.0 else (1.0 if rho > 1.0 else rho)
+    command's task velocity J q_dot_cmd (J (m, n)), (J q_dot . J q_dot_cmd) / |J q_dot_cmd|^2 in [0, 1] (``default``
+    when the command does not move the task). A filter whose output the joints' limits slow down (or a stop still
+    braking) returns it, so the reference waits for the arm instead of running ahead of it. (A compiled loop,
+    ``smgym.control.kernels``: one call instead of four numpy ones.)"""
+    return kernels.task_progress(J, qdot, qdot_cmd, float(default))
 
 
 class PassThrough(Filter):

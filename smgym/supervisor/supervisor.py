@@ -23,7 +23,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .._checks import per_item
-from ..control.actuation import RateLimiter, braking_phi
+from ..control.actuation import RateLimiter
 from .autoregulation import AutoRegulation
 from .blocking import Blocking
 from .laws import MinNormQP, make_law
@@ -111,9 +111,9 @@ class SlidingModeSupervisor:
             Assumption 1 (the paper). With it, phi (39) is evaluated with the velocity the joints will really reach
             this period and the returned velocity is one they can reach (the limiter is advanced by each sample).
         brake_share: with a limiter, the share of the joints' acceleration limits a stop is counted on to use: phi_i
-            = sigma_i + max(K_i sigma_dot_i, D_i) with D_i the row's stopping distance (``braking_phi``), and the guard
-            and the non-transversal block (Sec. 4.4) judge sigma_i + max(D_i, 0), where a stop would end; None
-            keeps K and sigma.
+            = sigma_i + max(K_i sigma_dot_i, D_i) with D_i the row's stopping distance (``RateLimiter.braking_phi``),
+            and the guard and the non-transversal block (Sec. 4.4) judge sigma_i + max(D_i, 0), where a stop would
+            end; None keeps K and sigma.
 
     Attributes:
         law_fallbacks: samples since the reset in which the qp law fell back to eq. (35) (rows in B; the yielding
@@ -241,18 +241,16 @@ class SlidingModeSupervisor:
         lim = self.limiter
         if lim is not None:  # the velocity the joints will really reach this period (its direction kept)
             lim.toward(qdot)
-        sdot = grad @ qdot
-        sdot += dsdt
         if self.brake_share is None:
+            sdot = grad @ qdot
+            sdot += dsdt
             phi = self.K * sdot
             phi += sigma  # eq. (39)
             ahead = sigma
-        else:  # room to brake at the joints' acceleration limits, from the velocity sent or measured (it may lag)
-            dist = lim.stopping_distance(grad, qdot, self.brake_share, lim.actual)
-            phi = braking_phi(sigma, self.K, sdot, dist)  # eq. (39), braking-aware
-            ahead = np.maximum(dist, 0.0, out=dist)
-            ahead += sigma  # the guards look at where a stop would end
-        phi_max = float(_max(phi))
+            phi_max = float(_max(phi))
+        else:  # eq. (39) with room to brake at the joints' acceleration limits, from the velocity sent or measured (it
+            # may lag); the guards look at where a stop would end (ahead)
+            sdot, phi, ahead, phi_max = lim.braking_phi(sigma, grad, dsdt, self.K, qdot, self.brake_share)
         if not math.isfinite(phi_max):  # NaN or inf anywhere in the inputs reaches phi
             self._finite_error(sigma, grad, dsdt, B, qdot_cmd)
         if self._first and not self._checked:  # (an environment checks at reset, with the true state)
