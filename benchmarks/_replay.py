@@ -23,6 +23,24 @@ def record(env_id: str, filt: Filter, source: str, periods: int, seed: int = 0,
                       keep_states=True).states[:periods]
 
 
+#: the two workloads of the filter timings: mode -> the source that drives it
+WORKLOADS = {"task": "pseudo-inverse", "joint": "random"}
+
+
+def cells(only: str | None = None):
+    """(env id, its scenario, mode, source) for every environment id (or ``only`` that one) and workload."""
+    import gymnasium as gym
+
+    from smgym.envs import ENV_IDS
+
+    for env_id in ENV_IDS:
+        if only and env_id != only:
+            continue
+        sc = gym.make(env_id, backend="kinematic").unwrapped.scenario
+        for mode, source in WORKLOADS.items():
+            yield env_id, sc, mode, source
+
+
 def time_calls(filt: Filter, seen: list, repeat: int,
                engaged: Callable[[Filter], bool] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Per-call median ns over ``repeat`` passes of ``seen`` (the filter reset before each), and per call

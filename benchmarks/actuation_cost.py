@@ -18,15 +18,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
-from _replay import record, time_calls
+from _replay import cells, record, time_calls
 
 from smgym.envs import ENV_IDS
 from smgym.filters import SlidingModeFilter
 
 OUT = Path(__file__).parent / "results" / "actuation_cost.md"
-WORKLOADS = {"task": "pseudo-inverse", "joint": "random"}
 
 
 def main() -> None:
@@ -40,24 +38,20 @@ def main() -> None:
              "states recorded with the limits; medians over interleaved passes)", "",
              "| env | mode | ideal µs | limited µs | limited / ideal |", "|---|---|---|---|---|"]
     print("\n".join(lines), flush=True)
-    for env_id in ENV_IDS:
-        if args.only and env_id != args.only:
-            continue
-        sc = gym.make(env_id, backend="kinematic").unwrapped.scenario
-        for mode, source in WORKLOADS.items():
-            seen = stress_states(env_id, sc, mode, source, args.periods)
-            filters = {a: SlidingModeFilter(sc, mode=mode, actuation=a) for a in ("ideal", "limited")}
-            for f in filters.values():
-                time_calls(f, seen[:200], 1)  # warm up (and load the compiled kernels)
-            us = {a: [] for a in filters}
-            for _ in range(args.passes):
-                for a, f in filters.items():
-                    us[a].append(float(np.median(time_calls(f, seen, 1)[0])) / 1e3)
-            ideal, limited = np.array(us["ideal"]), np.array(us["limited"])
-            line = (f"| {env_id} | {mode} | {np.median(ideal):.1f} | {np.median(limited):.1f} | "
-                    f"{np.median(limited / ideal):.2f} |")
-            print(line, flush=True)
-            lines.append(line)
+    for env_id, sc, mode, source in cells(args.only):
+        seen = stress_states(env_id, sc, mode, source, args.periods)
+        filters = {a: SlidingModeFilter(sc, mode=mode, actuation=a) for a in ("ideal", "limited")}
+        for f in filters.values():
+            time_calls(f, seen[:200], 1)  # warm up (and load the compiled kernels)
+        us = {a: [] for a in filters}
+        for _ in range(args.passes):
+            for a, f in filters.items():
+                us[a].append(float(np.median(time_calls(f, seen, 1)[0])) / 1e3)
+        ideal, limited = np.array(us["ideal"]), np.array(us["limited"])
+        line = (f"| {env_id} | {mode} | {np.median(ideal):.1f} | {np.median(limited):.1f} | "
+                f"{np.median(limited / ideal):.2f} |")
+        print(line, flush=True)
+        lines.append(line)
     if not args.only:
         OUT.write_text("\n".join(lines) + "\n")
 

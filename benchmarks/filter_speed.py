@@ -20,15 +20,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
-from _replay import record, time_calls
+from _replay import cells, record, time_calls
 
 from smgym.envs import ENV_IDS
 from smgym.filters import CBFQPFilter, SlidingModeFilter
 
 OUT = Path(__file__).parent / "results" / "filter_speed.md"
-WORKLOADS = {"task": "pseudo-inverse", "joint": "random"}
 
 
 ACTUATION = "ideal"  # --actuation: "limited" times the filters that know the acceleration limits
@@ -64,23 +62,19 @@ def main() -> None:
              "| env | mode | states from | filter | median µs | p90 µs | engaged median µs | engaged |",
              "|---|---|---|---|---|---|---|---|"]
     print("\n".join(lines), flush=True)
-    for env_id in ENV_IDS:
-        if args.only and env_id != args.only:
-            continue
-        sc = gym.make(env_id, backend="kinematic").unwrapped.scenario
-        for mode, source in WORKLOADS.items():
-            for origin in ("sliding-mode", "cbf-qp"):
-                seen = record(env_id, make(origin, sc, mode), source, args.periods)
-                for name in ("sliding-mode", "cbf-qp"):
-                    f = make(name, sc, mode)
-                    time_calls(f, seen[:200], 1)  # warm up
-                    ns, on = time_calls(f, seen, args.repeat, engaged)
-                    us = ns / 1e3
-                    busy = f"{np.median(us[on]):.1f}" if on.any() else "—"
-                    line = (f"| {env_id} | {mode} | {origin} | {name} | {np.median(us):.1f} | "
-                            f"{np.percentile(us, 90):.1f} | {busy} | {100 * on.mean():.0f} % |")
-                    lines.append(line)
-                    print(line, flush=True)
+    for env_id, sc, mode, source in cells(args.only):
+        for origin in ("sliding-mode", "cbf-qp"):
+            seen = record(env_id, make(origin, sc, mode), source, args.periods)
+            for name in ("sliding-mode", "cbf-qp"):
+                f = make(name, sc, mode)
+                time_calls(f, seen[:200], 1)  # warm up
+                ns, on = time_calls(f, seen, args.repeat, engaged)
+                us = ns / 1e3
+                busy = f"{np.median(us[on]):.1f}" if on.any() else "—"
+                line = (f"| {env_id} | {mode} | {origin} | {name} | {np.median(us):.1f} | "
+                        f"{np.percentile(us, 90):.1f} | {busy} | {100 * on.mean():.0f} % |")
+                lines.append(line)
+                print(line, flush=True)
     if not args.only:
         out.write_text("\n".join(lines) + "\n")
 
