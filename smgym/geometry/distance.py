@@ -1,0 +1,69 @@
+"""Signed distance between two placed shapes through python-fcl, with its witness points and normal.
+
+A fresh ``DistanceResult`` per query (a reused one keeps the minimum of earlier queries, so its nearest points go
+stale); signed distance on, so a penetrating pair reports d < 0 and its deepest points.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .shapes import Shape
+
+_REQUEST = None
+
+
+def _request():
+    global _REQUEST
+    if _REQUEST is None:
+        import fcl
+
+        _REQUEST = fcl.DistanceRequest(enable_nearest_points=True, enable_signed_distance=True)
+    return _REQUEST
+
+
+class Body:
+    """A shape placed in the world: a python-fcl collision object whose pose is set by ``place``."""
+
+    def __init__(self, shape: Shape, pose: np.ndarray | None = None):
+        import fcl
+
+        self.shape = shape
+        self.obj = fcl.CollisionObject(shape.fcl(), fcl.Transform())
+        self.pose = np.eye(4)
+        if pose is not None:
+            self.place(pose)
+
+    def place(self, pose: np.ndarray) -> None:
+        """Put the shape's frame at ``pose`` (4, 4) in the world."""
+        self.pose = pose
+        self.obj.setRotation(pose[:3, :3])
+        self.obj.setTranslation(pose[:3, 3])
+
+    @property
+    def center(self) -> np.ndarray:
+        return self.pose[:3, 3]
+
+
+def signed_distance(a: Body, b: Body) -> tuple[float, np.ndarray, np.ndarray]:
+    """(d, p_a, p_b): the signed distance (m; < 0 when they overlap) and the witness points (3,) on ``a`` and on
+    ``b`` in the world frame (the closest points, or the deepest ones when they overlap)."""
+    import fcl
+
+    res = fcl.DistanceResult()
+    d = fcl.distance(a.obj, b.obj, _request(), res)
+    pa, pb = res.nearest_points
+    return float(d), np.asarray(pa, dtype=float), np.asarray(pb, dtype=float)
+
+
+def normal(d: float, pa: np.ndarray, pb: np.ndarray, a: Body, b: Body) -> np.ndarray:
+    """The unit direction (3,) in which moving ``b`` away from ``a`` increases d: (p_b - p_a) / d, which holds for
+    both signs of d (overlapping witnesses are ordered the other way); where |p_b - p_a| vanishes (touching), the
+    direction from a's centre to b's."""
+    v = pb - pa
+    n2 = float(v @ v)
+    if n2 > 1e-18:
+        return v * (np.sign(d) / np.sqrt(n2)) if d != 0.0 else v / np.sqrt(n2)
+    v = b.center - a.center
+    n2 = float(v @ v)
+    return v / np.sqrt(n2) if n2 > 0.0 else np.array([0.0, 0.0, 1.0])
