@@ -1,7 +1,8 @@
 """The task that yields instead of stopping (``non_transversal="yield"``): reach goals with the pseudo-inverse source.
 
 For both reach environments on both backends, the pseudo-inverse source (eq. 53, ``smgym.sources.SOURCES``) in
-task mode under three filters: the sliding-mode filter as the paper has it (``non_transversal="block"``, Sec. 4.4:
+task mode, unfiltered (which goals the source reaches when nothing holds it back, and how far out it goes) and under
+three filters: the sliding-mode filter as the paper has it (``non_transversal="block"``, Sec. 4.4:
 the arm stops when the command drives the task point's own row out, footnote 6), the sliding-mode filter with
 yielding (the rows the null space cannot move are supervised with B = I, ``smgym.supervisor.yielding``), and the
 CBF-QP with the task as equality rows and the soft-task fallback. The same seeded goals for every filter
@@ -29,6 +30,7 @@ ENVS = ("smgym/Planar6R-Reach-v0", "smgym/Panda-Reach-v0")
 SOURCE = "pseudo-inverse"
 #: row label -> (filter, its parameters)
 FILTERS = {
+    "none (unfiltered)": ("none", {}),
     "sliding-mode (block)": ("sliding-mode", {}),
     "sliding-mode (yield)": ("sliding-mode", {"non_transversal": "yield"}),
     "cbf-qp (equality, soft-task)": ("cbf-qp", {"task": "equality", "fallback": "soft-task"}),
@@ -42,6 +44,7 @@ def measure(env_id: str, backend: str, filt: str, params: dict, episodes: int, s
                                   **params)
     r = stress.promise(rec)
     return {"reached": sum(ok), "tried": len(ok), "stopped": r["stopped"], "max_ratio": r["max_ratio"],
+            "max_violation": r["max_violation"],
             "broken": r["broken"], "broken_commanded": stress.promise(rec, motion="commanded")["broken"],
             "periods": r["periods"], "wall_s": time.perf_counter() - t0}
 
@@ -64,9 +67,11 @@ def main() -> None:
             for label, (filt, params) in FILTERS.items():
                 m = measure(env_id, backend, filt, params, args.episodes, args.seed)
                 broken = f"{m['broken']}" + (f" / {m['broken_commanded']}" if backend == "pybullet" else "")
+                # unfiltered there is no bound: the largest violation itself (m)
+                ratio = f"max σ {m['max_violation']:.3f} m" if filt == "none" else f"{m['max_ratio']:.2f}"
                 line = (f"| {env_id} | {backend} | {label} | {m['reached']} / {m['tried']} "
                         f"({100 * m['reached'] / m['tried']:.0f} %) | {100 * m['stopped']:.1f} % | "
-                        f"{m['max_ratio']:.2f} | {broken} | {m['periods']} |")
+                        f"{ratio} | {broken} | {m['periods']} |")
                 lines.append(line)
                 print(line, f"({m['wall_s']:.0f} s)", flush=True)
     OUT.write_text("\n".join(lines) + "\n")
