@@ -1,6 +1,7 @@
 """Constraints sigma(q, t) <= 0 with gradients and time derivatives, evaluated together (Sec. 2.4, 4.5, 4.6)."""
 
 from .base import Constraint, ConstraintSet, Evaluation
+from .distance import Distance
 from .halfspace import HalfSpace
 from .joint import JointRange
 from .motion import Motion
@@ -10,6 +11,7 @@ from .sphere import Sphere, inside_circle, inside_sphere, outside_circle, outsid
 __all__ = [
     "Constraint",
     "ConstraintSet",
+    "Distance",
     "Evaluation",
     "HalfSpace",
     "JointRange",

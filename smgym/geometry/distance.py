@@ -1,7 +1,10 @@
 """Signed distance between two placed shapes through python-fcl, with its witness points and normal.
 
 A fresh ``DistanceResult`` per query (a reused one keeps the minimum of earlier queries, so its nearest points go
-stale); signed distance on, so a penetrating pair reports d < 0 and its deepest points.
+stale). A separated pair is asked without signed distance, where python-fcl uses its closed forms for primitive
+pairs (sphere, capsule, box: exact to 1e-16, where its signed GJK/EPA path is off by up to 1e-6 m, which finite
+differences of sigma would see); a penetrating pair (reported as -1 by that query) is asked again with signed
+distance on, for d < 0 and its deepest points.
 """
 
 from __future__ import annotations
@@ -10,16 +13,17 @@ import numpy as np
 
 from .shapes import Shape
 
-_REQUEST = None
+_REQUESTS: list = []
 
 
-def _request():
-    global _REQUEST
-    if _REQUEST is None:
+def _requests():
+    """(unsigned, signed) distance requests, both with nearest points."""
+    if not _REQUESTS:
         import fcl
 
-        _REQUEST = fcl.DistanceRequest(enable_nearest_points=True, enable_signed_distance=True)
-    return _REQUEST
+        _REQUESTS.extend(fcl.DistanceRequest(enable_nearest_points=True, enable_signed_distance=signed)
+                         for signed in (False, True))
+    return _REQUESTS
 
 
 class Body:
@@ -50,8 +54,12 @@ def signed_distance(a: Body, b: Body) -> tuple[float, np.ndarray, np.ndarray]:
     ``b`` in the world frame (the closest points, or the deepest ones when they overlap)."""
     import fcl
 
+    unsigned, signed = _requests()
     res = fcl.DistanceResult()
-    d = fcl.distance(a.obj, b.obj, _request(), res)
+    d = fcl.distance(a.obj, b.obj, unsigned, res)
+    if d <= 0.0:  # touching or penetrating: the signed query gives the depth and the deepest points
+        res = fcl.DistanceResult()
+        d = fcl.distance(a.obj, b.obj, signed, res)
     pa, pb = res.nearest_points
     return float(d), np.asarray(pa, dtype=float), np.asarray(pb, dtype=float)
 

@@ -1,0 +1,160 @@
+"""Distance rows between collision shapes (Sec. 4.6): a link against an obstacle, or two links (self-collision).
+
+For a pair (a, b) at signed distance d (python-fcl, ``smgym.geometry.signed_distance``; witness points p_a, p_b,
+unit normal n from a to b):
+
+    sigma = (d_safe - s(d)) / scale <= 0                     keep d >= d_safe (sigma in m / scale)
+    grad  = -s'(d) n^T (J_b(p_b) - J_a(p_a)) / scale          (n,): the point Jacobians at the witnesses
+    dsdt  = -s'(d) n^T v_b(p_b) / scale                       b an obstacle moving at v_b (1/s)
+
+where J_x(p) is the Jacobian of the point p rigidly attached to x's link (0 for an obstacle). s is d itself up to
+midway between d_safe and the influence distance d_i, then bends smoothly (C^1) to the constant s(d_i):
+
+    s(d) = d                                  d <= m = (d_safe + d_i) / 2
+    s(d) = d - (d - m)^2 / (2 (d_i - m))      m < d < d_i
+    s(d) = (m + d_i) / 2                      d >= d_i
+
+so a pair beyond d_i has a constant sigma and a zero gradient, exactly, and its gradient grows continuously as it
+comes in. The broad phase skips the distance query of a pair whose bounding spheres are farther apart than d_i
+(its d is then surely beyond d_i): those rows are reported at the constant, inactive.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .._checks import nonnegative, positive
+from ..robots.chain import KinState, SerialChain
+from .base import Constraint
+
+
+class Distance(Constraint):
+    """Distance rows for pairs of placed shapes.
+
+    Args:
+        links: the robot's link shapes (``smgym.geometry.links.LinkShape``: name, link, shape, offset (4, 4) in the
+            chain frame of ``link``).
+        obstacles: obstacles with ``name``, ``shape`` and ``motion`` (``pose(t)`` (4, 4) and ``point_velocity(t, p)``
+            (3,) m/s, ``smgym.geometry.motion``).
+        pairs: (a, b) per row: a a link shape's name, b an obstacle's or another link shape's name.
+        d_safe: the distance to keep (m), shared or per row.
+        influence: the distance beyond which a pair is inactive (m, > d_safe), shared or per row.
+        scale: sigma's unit (m), default 1.
+        names: row names (default "b/a" for an obstacle, "self/a-b" for two links).
+        K: approach parameters (s).
+    """
+
+    kind = "distance"
+    _rows = ("d_safe", "influence", "scale")
+
+    def __init__(self, links: Sequence, obstacles: Sequence, pairs: Sequence[tuple[str, str]], *,
+                 d_safe=0.02, influence=0.1, scale=1.0, names: Sequence[str] | None = None, K=None):
+        shapes = {s.name: s for s in links}
+        bodies = {o.name: o for o in obstacles}
+        clash = sorted(set(shapes) & set(bodies))
+        if clash:
+            raise ValueError(f"distance: names {clash} are both link shapes and obstacles")
+        pairs = [tuple(p) for p in pairs]
+        for p in pairs:
+            if len(p) != 2:
+                raise ValueError(f"distance: a pair is (link, obstacle or link), got {p!r}")
+            a, b = p
+            if a not in shapes:
+                raise ValueError(f"distance: unknown link shape {a!r} in pair {p!r}; link shapes are {list(shapes)}")
+            if b not in shapes and b not in bodies:
+                raise ValueError(f"distance: unknown obstacle or link shape {b!r} in pair {p!r}; obstacles are "
+                                 f"{list(bodies)}, link shapes {list(shapes)}")
+        if names is None:
+            names = [f"self/{a}-{b}" if b in shapes else f"{b}/{a}" for a, b in pairs]
+        super().__init__(names, K)
+        k = len(pairs)
+        self.pairs = pairs
+        self.links, self.obstacles = tuple(links), tuple(obstacles)
+        self.d_safe = np.broadcast_to(np.asarray(d_safe, dtype=float), (k,)).copy()
+        self.influence = np.broadcast_to(np.asarray(influence, dtype=float), (k,)).copy()
+        self.scale = np.broadcast_to(np.asarray(scale, dtype=float), (k,)).copy()
+        for i, name in enumerate(self.names):
+            nonnegative(f"distance {name!r} d_safe", self.d_safe[i])
+            positive(f"distance {name!r} scale", self.scale[i])
+            if not self.influence[i] > self.d_safe[i] or not np.isfinite(self.influence[i]):
+                raise ValueError(f"distance {name!r}: influence must be a finite distance above d_safe "
+                                 f"({self.d_safe[i]} m), got {self.influence[i]!r}")
+
+    @classmethod
+    def concat(cls, items: Sequence[Distance]) -> Distance:
+        links = {s.name: s for i in items for s in i.links}
+        obstacles = {o.name: o for i in items for o in i.obstacles}
+        out = cls(list(links.values()), list(obstacles.values()), [p for i in items for p in i.pairs],
+                  d_safe=np.concatenate([i.d_safe for i in items]),
+                  influence=np.concatenate([i.influence for i in items]),
+                  scale=np.concatenate([i.scale for i in items]),
+                  names=[n for i in items for n in i.names])
+        out.K = np.concatenate([i.K for i in items])
+        return out
+
+    def bind(self, robot: SerialChain) -> None:
+        from ..geometry import Body
+
+        super().bind(robot)
+        for s in self.links:
+            if not 0 <= s.link <= robot.n:
+                raise ValueError(f"distance: link shape {s.name!r} is on link {s.link}; the chain has links "
+                                 f"0..{robot.n}")
+        self._link_of = np.array([s.link for s in self.links], dtype=int)
+        self._offsets = np.stack([np.asarray(s.offset, dtype=float) for s in self.links]) if self.links \
+            else np.zeros((0, 4, 4))
+        self._link_bodies = [Body(s.shape) for s in self.links]
+        self._obstacle_bodies = [Body(o.shape) for o in self.obstacles]
+        self._motions = [o.motion for o in self.obstacles]
+        n_links = len(self.links)
+        index = {s.name: i for i, s in enumerate(self.links)}
+        index.update({o.name: n_links + j for j, o in enumerate(self.obstacles)})
+        self._a = np.array([index[a] for a, _ in self.pairs], dtype=int)
+        self._b = np.array([index[b] for _, b in self.pairs], dtype=int)
+        self._radius = np.array([s.shape.radius for s in self.links] + [o.shape.radius for o in self.obstacles])
+        self._bodies = self._link_bodies + self._obstacle_bodies
+        m = 0.5 * (self.d_safe + self.influence)
+        self._m, self._w = m, self.influence - m
+        self._far = (self.d_safe - 0.5 * (m + self.influence)) / self.scale  # sigma beyond the influence distance
+
+    def place(self, kin: KinState, t: float) -> np.ndarray:
+        """Put every shape at its pose for ``kin`` and time ``t``; returns the shapes' centres (S + O, 3) m."""
+        poses = kin.frames[self._link_of] @ self._offsets  # (S, 4, 4)
+        for body, T in zip(self._link_bodies, poses):
+            body.place(T)
+        for body, motion in zip(self._obstacle_bodies, self._motions):
+            body.place(motion.pose(t))
+        return np.array([b.center for b in self._bodies]).reshape(-1, 3)
+
+    def evaluate(self, kin: KinState, t: float, sigma: np.ndarray, grad: np.ndarray, dsdt: np.ndarray) -> None:
+        from ..geometry import normal, signed_distance
+
+        centres = self.place(kin, t)
+        gap = np.linalg.norm(centres[self._a] - centres[self._b], axis=1) - self._radius[self._a] \
+            - self._radius[self._b]
+        near = gap < self.influence  # the broad phase: the others are surely beyond d_i
+        sigma[:] = self._far
+        grad[:] = 0.0
+        n_links = len(self.links)
+        for i in np.flatnonzero(near):
+            a, b = int(self._a[i]), int(self._b[i])
+            A, Bd = self._bodies[a], self._bodies[b]
+            d, pa, pb = signed_distance(A, Bd)
+            m, w = self._m[i], self._w[i]
+            if d <= m:  # s(d) and s'(d), see the module docstring
+                s, ds = d, 1.0
+            elif d < self.influence[i]:
+                s, ds = d - (d - m) ** 2 / (2.0 * w), 1.0 - (d - m) / w
+            else:
+                continue
+            sigma[i] = (self.d_safe[i] - s) / self.scale[i]
+            nv = normal(d, pa, pb, A, Bd)
+            dd = -(nv @ kin.jacobian_at(int(self._link_of[a]), pa)[0])  # d d / d q from a's witness
+            if b < n_links:
+                dd += nv @ kin.jacobian_at(int(self._link_of[b]), pb)[0]
+            else:  # an obstacle: its motion moves the witness p_b (Sec. 4.6)
+                v = self._motions[b - n_links].point_velocity(t, pb)
+                dsdt[i] = -ds * float(nv @ v) / self.scale[i]
+            grad[i] = (-ds / self.scale[i]) * dd
