@@ -1,7 +1,11 @@
 """Signed distance between two placed shapes through python-fcl, with its witness points and normal.
 
 A fresh ``DistanceResult`` per query (a reused one keeps the minimum of earlier queries, so its nearest points go
-stale); signed distance on, so a penetrating pair reports d < 0 and its deepest points.
+stale). Two requests: python-fcl 0.7's signed mode sends every pair through libccd (GJK/EPA), whose tolerance leaves
+separated round pairs off by up to ~2e-4 m (measured: capsule-capsule 2.4e-4 m at a 2.6 cm gap), while the unsigned
+mode uses fcl's closed-form solvers where it has them (sphere-sphere, sphere-capsule, capsule-capsule, sphere-box;
+exact to rounding) but gives no depth for an overlap. So the unsigned query first, and the signed one (d < 0 and
+the deepest points) only when that finds no gap.
 """
 
 from __future__ import annotations
@@ -10,16 +14,18 @@ import numpy as np
 
 from .shapes import Shape
 
-_REQUEST = None
+_REQUESTS = None
 
 
-def _request():
-    global _REQUEST
-    if _REQUEST is None:
+def _requests():
+    """(unsigned, signed) python-fcl distance requests, both with the nearest points."""
+    global _REQUESTS
+    if _REQUESTS is None:
         import fcl
 
-        _REQUEST = fcl.DistanceRequest(enable_nearest_points=True, enable_signed_distance=True)
-    return _REQUEST
+        _REQUESTS = (fcl.DistanceRequest(enable_nearest_points=True, enable_signed_distance=False),
+                     fcl.DistanceRequest(enable_nearest_points=True, enable_signed_distance=True))
+    return _REQUESTS
 
 
 class Body:
@@ -50,8 +56,12 @@ def signed_distance(a: Body, b: Body) -> tuple[float, np.ndarray, np.ndarray]:
     ``b`` in the world frame (the closest points, or the deepest ones when they overlap)."""
     import fcl
 
+    unsigned, signed = _requests()
     res = fcl.DistanceResult()
-    d = fcl.distance(a.obj, b.obj, _request(), res)
+    d = fcl.distance(a.obj, b.obj, unsigned, res)
+    if not d > 0.0:
+        res = fcl.DistanceResult()
+        d = fcl.distance(a.obj, b.obj, signed, res)
     pa, pb = res.nearest_points
     return float(d), np.asarray(pa, dtype=float), np.asarray(pb, dtype=float)
 
