@@ -1,10 +1,11 @@
 """Signed distance between two placed shapes through python-fcl, with its witness points and normal.
 
 A fresh ``DistanceResult`` per query (a reused one keeps the minimum of earlier queries, so its nearest points go
-stale). A separated pair is asked without signed distance, where python-fcl uses its closed forms for primitive
-pairs (sphere, capsule, box: exact to 1e-16, where its signed GJK/EPA path is off by up to 1e-6 m, which finite
-differences of sigma would see); a penetrating pair (reported as -1 by that query) is asked again with signed
-distance on, for d < 0 and its deepest points.
+stale). Two requests: python-fcl 0.7's signed mode sends every pair through libccd (GJK/EPA), whose tolerance leaves
+separated round pairs off by up to ~2e-4 m (measured: capsule-capsule 2.4e-4 m at a 2.6 cm gap), while the unsigned
+mode uses fcl's closed-form solvers where it has them (sphere-sphere, sphere-capsule, capsule-capsule, sphere-box;
+exact to rounding) but gives no depth for an overlap. So the unsigned query first, and the signed one (d < 0 and
+the deepest points) only when that finds no gap.
 """
 
 from __future__ import annotations
@@ -13,16 +14,17 @@ import numpy as np
 
 from .shapes import Shape
 
-_REQUESTS: list = []
+_REQUESTS = None
 
 
 def _requests():
-    """(unsigned, signed) distance requests, both with nearest points."""
-    if not _REQUESTS:
+    """(unsigned, signed) python-fcl distance requests, both with the nearest points."""
+    global _REQUESTS
+    if _REQUESTS is None:
         import fcl
 
-        _REQUESTS.extend(fcl.DistanceRequest(enable_nearest_points=True, enable_signed_distance=signed)
-                         for signed in (False, True))
+        _REQUESTS = (fcl.DistanceRequest(enable_nearest_points=True, enable_signed_distance=False),
+                     fcl.DistanceRequest(enable_nearest_points=True, enable_signed_distance=True))
     return _REQUESTS
 
 
@@ -57,7 +59,7 @@ def signed_distance(a: Body, b: Body) -> tuple[float, np.ndarray, np.ndarray]:
     unsigned, signed = _requests()
     res = fcl.DistanceResult()
     d = fcl.distance(a.obj, b.obj, unsigned, res)
-    if d <= 0.0:  # touching or penetrating: the signed query gives the depth and the deepest points
+    if not d > 0.0:  # touching or penetrating (or NaN): the signed query gives the depth and the deepest points
         res = fcl.DistanceResult()
         d = fcl.distance(a.obj, b.obj, signed, res)
     pa, pb = res.nearest_points
