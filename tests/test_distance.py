@@ -11,6 +11,7 @@ from smgym import scenario
 from smgym.constraints import ConstraintSet
 from smgym.constraints.distance import Distance
 from smgym.geometry import Capsule, Sphere
+from smgym.geometry.motion import Linear
 from smgym.robots.transforms import translation
 
 
@@ -22,15 +23,8 @@ class _Link:  # the fields of smgym.geometry.links.LinkShape
     offset: np.ndarray
 
 
-class _Linear:  # an obstacle moving at a constant velocity, no rotation
-    def __init__(self, start, velocity):
-        self.start, self.velocity = np.asarray(start, float), np.asarray(velocity, float)
-
-    def pose(self, t):
-        return translation(*(self.start + t * self.velocity))
-
-    def point_velocity(self, t, p):
-        return self.velocity.copy()
+def _moving(start, velocity):  # an obstacle at ``start`` (3,) moving at a constant velocity
+    return Linear(translation(*start), velocity)
 
 
 @dataclass(frozen=True)
@@ -72,7 +66,7 @@ def test_gradients_match_finite_differences_for_obstacle_and_self_pairs():
     side = np.cross(six[:3, 2], [0.0, 0.0, 1.0])
     side /= np.linalg.norm(side)
     for gap, h, tol in ((0.2, 1e-6, 4e-10), (-0.03, 1e-4, 1.5e-3)):  # the ball's surface gap to link6's capsule (m)
-        ball = _Obstacle("ball", Sphere(0.05), _Linear(six[:3, 3] + (0.11 + gap) * side, [0.0, 0.0, 0.0]))
+        ball = _Obstacle("ball", Sphere(0.05), _moving(six[:3, 3] + (0.11 + gap) * side, [0.0, 0.0, 0.0]))
         pairs = [("link7", "ball"), ("link6", "ball"), ("link2", "link7")]
         cs = _rows(chain, links, [ball], pairs, d_safe=0.01, influence=2.0)
         ev = cs.evaluate(kin)
@@ -87,7 +81,7 @@ def test_the_time_derivative_of_a_moving_obstacle_matches_finite_differences():
     sc, chain, links = _iiwa()
     kin = chain.forward(sc.q0)
     start = kin.points[-1] + np.array([0.3, 0.0, 0.0])
-    obstacles = [_Obstacle("ball", Sphere(0.05), _Linear(start, [-0.4, 0.1, 0.05]))]
+    obstacles = [_Obstacle("ball", Sphere(0.05), _moving(start, [-0.4, 0.1, 0.05]))]
     cs = _rows(chain, links, obstacles, [("link7", "ball"), ("link5", "ball")], d_safe=0.01, influence=2.0)
     for t in (0.0, 0.1, 0.2):  # separated (at 0.4 the ball is inside d_safe)
         h = 1e-6
@@ -108,7 +102,7 @@ def test_sigma_is_the_distance_near_the_boundary_and_saturates_smoothly_beyond_t
     sig, grads = [], []
     gaps = np.linspace(0.0, 0.3, 301)  # surface gap to the capsule's side
     for g in gaps:
-        ball = _Obstacle("ball", Sphere(0.05), _Linear(centre + out * (0.06 + 0.05 + g), [0, 0, 0]))
+        ball = _Obstacle("ball", Sphere(0.05), _moving(centre + out * (0.06 + 0.05 + g), [0, 0, 0]))
         ev = _rows(chain, [link], [ball], [("link7", "ball")], d_safe=0.02, influence=0.12).evaluate(kin)
         sig.append(ev.sigma[0])
         grads.append(ev.grad[0])
@@ -127,7 +121,7 @@ def test_sigma_is_the_distance_near_the_boundary_and_saturates_smoothly_beyond_t
 def test_the_broad_phase_skips_only_pairs_beyond_the_influence_distance():
     sc, chain, links = _iiwa()
     kin = chain.forward(sc.q0)
-    far = _Obstacle("far", Sphere(0.05), _Linear(kin.points[-1] + [2.0, 0.0, 0.0], [0, 0, 0]))
+    far = _Obstacle("far", Sphere(0.05), _moving(kin.points[-1] + [2.0, 0.0, 0.0], [0, 0, 0]))
     d = Distance(links, [far], [(s.name, "far") for s in links], d_safe=0.02, influence=0.2)
     cs = ConstraintSet(chain, [d])
     ev = cs.evaluate(kin)
@@ -136,7 +130,7 @@ def test_the_broad_phase_skips_only_pairs_beyond_the_influence_distance():
 
 def test_bad_pairs_and_distances_are_errors_naming_them():
     sc, chain, links = _iiwa()
-    ball = _Obstacle("ball", Sphere(0.05), _Linear([1, 0, 0], [0, 0, 0]))
+    ball = _Obstacle("ball", Sphere(0.05), _moving([1, 0, 0], [0, 0, 0]))
     with pytest.raises(ValueError, match=r"unknown link shape 'link9'"):
         Distance(links, [ball], [("link9", "ball")])
     with pytest.raises(ValueError, match=r"unknown obstacle or link shape 'wall'"):
