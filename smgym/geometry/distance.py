@@ -47,13 +47,28 @@ class Body:
 
 def signed_distance(a: Body, b: Body) -> tuple[float, np.ndarray, np.ndarray]:
     """(d, p_a, p_b): the signed distance (m; < 0 when they overlap) and the witness points (3,) on ``a`` and on
-    ``b`` in the world frame (the closest points, or the deepest ones when they overlap)."""
+    ``b`` in the world frame (the closest points, or the deepest ones when they overlap).
+
+    Two spheres are computed here in closed form: python-fcl 0.7's sphere-sphere signed distance never returns
+    when their centres (nearly) coincide."""
     import fcl
 
+    if a.shape.kind == "sphere" and b.shape.kind == "sphere":
+        return _spheres(a, b)
     res = fcl.DistanceResult()
     d = fcl.distance(a.obj, b.obj, _request(), res)
     pa, pb = res.nearest_points
     return float(d), np.asarray(pa, dtype=float), np.asarray(pb, dtype=float)
+
+
+def _spheres(a: Body, b: Body) -> tuple[float, np.ndarray, np.ndarray]:
+    """Two spheres: d = |c_b - c_a| - r_a - r_b, witnesses c_a + r_a u and c_b - r_b u along u = (c_b - c_a) / |.|
+    (z for coincident centres), so that p_b - p_a = d u for either sign of d, as fcl orders them."""
+    ca, cb = a.center, b.center
+    v = cb - ca
+    dist = float(np.sqrt(v @ v))
+    u = v / dist if dist > 0.0 else np.array([0.0, 0.0, 1.0])
+    return dist - a.shape.r - b.shape.r, ca + a.shape.r * u, cb - b.shape.r * u
 
 
 def normal(d: float, pa: np.ndarray, pb: np.ndarray, a: Body, b: Body) -> np.ndarray:
