@@ -291,6 +291,7 @@ class Scenario:
     urdf: Path | None = None
     fixed_joints: dict = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)  # what loading changed beyond the file (dropped checks)
+    link_radius: float | None = None  # m, [robot] link_radius of a parametric model: its generated URDF's links
 
     def urdf_path(self) -> Path:
         """The robot's URDF: the scenario's file, or one generated from the model's parameters (cached)."""
@@ -298,7 +299,8 @@ class Scenario:
             return self.urdf
         from .robots.urdf_export import to_urdf
 
-        return _cached_urdf(self.robot.name, to_urdf(self.robot))
+        radius = {} if self.link_radius is None else {"link_radius": self.link_radius}
+        return _cached_urdf(self.robot.name, to_urdf(self.robot, **radius))
 
     @property
     def Ts(self) -> float:
@@ -363,7 +365,7 @@ def build(raw: dict, file: Path, notes: Iterable[str] = ()) -> Scenario:
     name = top.text("name", file.stem)
     title = top.text("title", name)
     top.text("description", "")
-    robot, urdf, fixed = _robot(_Reader(top.raw("robot"), "robot", fname), file)
+    robot, urdf, fixed, link_radius = _robot(_Reader(top.raw("robot"), "robot", fname), file)
     task_r = _Reader(top.raw("task"), "task", fname)
     point, axes = task_r.raw("point"), task_r.texts("axes")
     with task_r.building():
@@ -414,7 +416,7 @@ def build(raw: dict, file: Path, notes: Iterable[str] = ()) -> Scenario:
     top.done()
 
     sc = Scenario(name, title, file, raw, robot, task, cset, reference, controller, resolver, params, q0, ep0,
-                  t_max, plot, env, goal, dict(render), urdf, fixed, list(notes))
+                  t_max, plot, env, goal, dict(render), urdf, fixed, list(notes), link_radius)
     if ep0 is not None:
         implied = sc.initial_error()
         if np.max(np.abs(implied - ep0)) > ep0_tol:
@@ -521,9 +523,9 @@ def _urdf_file(r: _Reader, file: Path) -> Path:
     return path
 
 
-def _robot(r: _Reader, file: Path) -> tuple[SerialChain, Path | None, dict]:
+def _robot(r: _Reader, file: Path) -> tuple[SerialChain, Path | None, dict, float | None]:
     model = r.text("model", choices=("planar", "puma560", "urdf"))
-    urdf = None
+    urdf = link_radius = None
     if model == "planar":
         n, L = int(r.num("n", ge=1, integer=True)), r.num("L", gt=0)
         with r.building():
@@ -539,6 +541,8 @@ def _robot(r: _Reader, file: Path) -> tuple[SerialChain, Path | None, dict]:
             robot = from_urdf(urdf, base_link=base_link, tip_link=tip_link)
         if r.has("inertials"):
             urdf = _with_inertials(r, urdf, file)
+    if model != "urdf":  # m: the generated URDF's link cylinders (and the collision capsules, smgym.geometry.links)
+        link_radius = r.num("link_radius", None, gt=0)
     robot = _limits(r, robot)
     fixed = r.raw("fixed_joints", {})
     if not isinstance(fixed, Mapping):
@@ -562,7 +566,7 @@ def _robot(r: _Reader, file: Path) -> tuple[SerialChain, Path | None, dict]:
         with r.building("points"):
             robot = robot.with_points(pts)
     r.done()
-    return robot, urdf, fixed
+    return robot, urdf, fixed, link_radius
 
 
 def _limits(r: _Reader, robot: SerialChain) -> SerialChain:

@@ -10,7 +10,8 @@ Links are named ``base_link``, ``link1``..``linkn``, ``tool``; joints keep ``cha
 is ``tool_joint``). Every link but the tool carries a visual and a collision cylinder of radius ``link_radius``
 along its segment, from its joint origin to the next joint's origin (the tool for link n); a segment shorter
 than 1 nm becomes a sphere. Its ``<inertial>`` is that solid of uniform ``density``, COM at the segment's
-midpoint. Colours alternate between consecutive links.
+midpoint. Colours alternate between consecutive links. ``collision="capsule"`` writes the collision cylinders as
+capsules (PyBullet's ``<capsule>``) instead, the shapes of ``smgym.geometry.links.capsules``.
 
 Scenarios with a parametric model (planar, puma560) generate their URDF at run time from the same chain
 (``Scenario.urdf_path``). The copies under ``envs/robots`` are for reading; ``smgym urdf SCENARIO OUT.urdf``
@@ -116,7 +117,8 @@ def _material(colour: tuple[str, tuple[float, ...]], indent: str) -> str:
     return f'{indent}<material name="{name}"><color rgba="{_v(rgba)}"/></material>'
 
 
-def _link(name: str, solid: _Solid, colour: tuple[str, tuple[float, ...]], *, collision: bool = True) -> list[str]:
+def _link(name: str, solid: _Solid, colour: tuple[str, tuple[float, ...]], *, collision: str | None = "cylinder"
+          ) -> list[str]:
     a, b, c = solid.inertia
     lines = [
         f'  <link name="{name}">',
@@ -131,11 +133,12 @@ def _link(name: str, solid: _Solid, colour: tuple[str, tuple[float, ...]], *, co
         _material(colour, "      "),
         "    </visual>",
     ]
-    if collision:
+    if collision is not None:
+        geometry = solid.geometry.replace("<cylinder ", "<capsule ") if collision == "capsule" else solid.geometry
         lines += [
             "    <collision>",
             _origin(solid.frame, "      "),
-            f"      <geometry>{solid.geometry}</geometry>",
+            f"      <geometry>{geometry}</geometry>",
             "    </collision>",
         ]
     lines.append("  </link>")
@@ -195,6 +198,7 @@ def to_urdf(
     link_radius: float = 0.04,
     density: float = 1000.0,
     min_mass: float = 0.1,
+    collision: str = "cylinder",
 ) -> str:
     """URDF text of ``chain``: its joints, links ``base_link``, ``link1``..``linkn`` and a fixed ``tool`` link.
 
@@ -205,6 +209,9 @@ def to_urdf(
         link_radius: radius (m) of the link cylinders (and of the spheres of zero-length links).
         density: density (kg/m^3) of the solid links.
         min_mass: lower bound (kg) on every link's mass.
+        collision: the links' collision solids: "cylinder" (the visual cylinders) or "capsule" (PyBullet's
+            ``<capsule radius length>``, length between the hemispheres' centres: the cylinders with round ends,
+            ``smgym.geometry.links.capsules``). Inertia and visuals are the cylinders' either way.
 
     ``chain.base`` is not in the text: load the URDF with the base pose as basePosition / baseOrientation.
 
@@ -215,6 +222,8 @@ def to_urdf(
     radius = positive("link_radius", link_radius)
     density = positive("density", density)
     min_mass = positive("min_mass", min_mass)
+    if collision not in ("cylinder", "capsule"):
+        raise ValueError(f"collision must be 'cylinder' or 'capsule', got {collision!r}")
     kinds = _joint_limits(chain)
     n = chain.n
     for k in range(n):
@@ -232,17 +241,18 @@ def to_urdf(
         "     it is the world pose of base_link, given to loadURDF. -->",
         f'<robot name="{_attr(robot)}">',
     ]
-    lines += _link("base_link", _segment_solid(chain.fixed[0][:3, 3], radius, density, min_mass), _BASE_COLOUR)
+    lines += _link("base_link", _segment_solid(chain.fixed[0][:3, 3], radius, density, min_mass), _BASE_COLOUR,
+                   collision=collision)
     parent = "base_link"
     for k in range(n):
         kind, limit = kinds[k]
         lines += _joint(chain.joint_names[k], kind, parent, links[k], chain.fixed[k], chain.axes[k], limit)
         solid = _segment_solid(ends[k], radius, density, min_mass)
-        lines += _link(links[k], solid, _LINK_COLOURS[k % len(_LINK_COLOURS)])
+        lines += _link(links[k], solid, _LINK_COLOURS[k % len(_LINK_COLOURS)], collision=collision)
         parent = links[k]
     lines += _joint("tool_joint", "fixed", parent, "tool", chain.tool)
     tip = _segment_solid(np.zeros(3), 0.5 * radius, density, min_mass)
-    lines += _link("tool", tip, _TOOL_COLOUR, collision=False)
+    lines += _link("tool", tip, _TOOL_COLOUR, collision=None)
     lines.append("</robot>")
     return "\n".join(lines) + "\n"
 
