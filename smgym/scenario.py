@@ -252,13 +252,15 @@ class GoalSpec:
 
     A configuration is drawn uniformly within ``lower``..``upper`` (rad, default the robot's limits or
     [-pi, pi]) and kept when every constraint has sigma <= -margin, so each goal is reachable inside the
-    constraints. ``max_tries`` draws at most per goal.
+    constraints. ``max_tries`` draws at most per goal. With ``region`` ((m,) lower, (m,) upper, in the task's
+    coordinates), a goal must also lie in that box (a shelf's compartment, say).
     """
 
     margin: float = 0.05
     lower: np.ndarray | None = None
     upper: np.ndarray | None = None
     max_tries: int = 10000
+    region: tuple[np.ndarray, np.ndarray] | None = None
 
 
 def _cache_dir() -> Path:
@@ -292,6 +294,7 @@ class Scenario:
     fixed_joints: dict = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)  # what loading changed beyond the file (dropped checks)
     link_radius: float | None = None  # m, [robot] link_radius of a parametric model: its generated URDF's links
+    obstacles: tuple = ()  # smgym.geometry.obstacles.Obstacle, from [[obstacles]]
 
     def urdf_path(self) -> Path:
         """The robot's URDF: the scenario's file, or one generated from the model's parameters (cached)."""
@@ -387,11 +390,13 @@ def build(raw: dict, file: Path, notes: Iterable[str] = ()) -> Scenario:
     entries = top.raw("constraints")
     if not isinstance(entries, list):
         raise ScenarioError(f"{fname}: constraints must be an array of tables ([[constraints]])")
-    items = [_constraint(_Reader(e, f"constraints[{i}]", fname)) for i, e in enumerate(entries)]
+    obstacles = _obstacles(top.raw("obstacles", []), file)
+    geometry = _Geometry(robot, urdf, top.raw("robot"), fixed, link_radius, obstacles)
+    items = [_constraint(_Reader(e, f"constraints[{i}]", fname), geometry) for i, e in enumerate(entries)]
     with _wrapped(f"{fname}: constraints"):
         cset = ConstraintSet(robot, items, default_K=default_K)
 
-    goal = _goal(_Reader(top.raw("goal"), "goal", fname), robot.n) if top.has("goal") else None
+    goal = _goal(_Reader(top.raw("goal"), "goal", fname), robot.n, task.m) if top.has("goal") else None
     reference = controller = None
     if goal is None or top.has("reference"):  # a tracking scenario (a reach scenario may have neither)
         ref_r = _Reader(top.raw("reference"), "reference", fname)
@@ -416,7 +421,7 @@ def build(raw: dict, file: Path, notes: Iterable[str] = ()) -> Scenario:
     top.done()
 
     sc = Scenario(name, title, file, raw, robot, task, cset, reference, controller, resolver, params, q0, ep0,
-                  t_max, plot, env, goal, dict(render), urdf, fixed, list(notes), link_radius)
+                  t_max, plot, env, goal, dict(render), urdf, fixed, list(notes), link_radius, tuple(obstacles))
     if ep0 is not None:
         implied = sc.initial_error()
         if np.max(np.abs(implied - ep0)) > ep0_tol:
@@ -509,15 +514,19 @@ def _with_inertials(r: _Reader, urdf: Path, file: Path) -> Path:
     return _cached_urdf(urdf.stem, text)
 
 
-def _urdf_file(r: _Reader, file: Path) -> Path:
-    """[robot] file: relative to the scenario file, or ``pybullet_data:PATH`` inside PyBullet's data."""
-    text = r.text("file")
+def _data_path(text: str, file: Path) -> Path:
+    """A file named in a scenario: relative to the scenario ``file``, or ``pybullet_data:PATH`` inside PyBullet's
+    data."""
     if text.startswith("pybullet_data:"):
         import pybullet_data
 
-        path = Path(pybullet_data.getDataPath()) / text.split(":", 1)[1]
-    else:
-        path = (file.parent / text).resolve()
+        return Path(pybullet_data.getDataPath()) / text.split(":", 1)[1]
+    return (file.parent / text).resolve()
+
+
+def _urdf_file(r: _Reader, file: Path) -> Path:
+    """[robot] file: relative to the scenario file, or ``pybullet_data:PATH`` inside PyBullet's data."""
+    path = _data_path(r.text("file"), file)
     if not path.is_file():
         raise r.err("file", f"no URDF at {path}")
     return path
@@ -597,13 +606,19 @@ def _env(r: _Reader) -> EnvSpec:
     return EnvSpec(int(fs), noise, tol)
 
 
-def _goal(r: _Reader, n: int) -> GoalSpec:
+def _goal(r: _Reader, n: int, m: int) -> GoalSpec:
     margin = r.num("margin", 0.05, ge=0)
     tries = r.num("max_tries", 10000, ge=1, integer=True)
     lower, upper = r.vec("lower", n, default=None), r.vec("upper", n, default=None)
     if lower is not None and upper is not None and np.any(lower >= upper):
         raise r.err("upper", f"must exceed goal.lower {lower.tolist()} in every joint, got {upper.tolist()}")
-    g = GoalSpec(margin, lower, upper, int(tries))
+    region = None
+    if r.has("region_lower") or r.has("region_upper"):
+        region = (r.vec("region_lower", m), r.vec("region_upper", m))
+        if np.any(region[0] >= region[1]):
+            raise r.err("region_upper", f"must exceed goal.region_lower {region[0].tolist()} in every coordinate, "
+                        f"got {region[1].tolist()}")
+    g = GoalSpec(margin, lower, upper, int(tries), region)
     r.done()
     return g
 
@@ -622,16 +637,131 @@ def _motion(r: _Reader, count: int) -> Motion | None:
     return motion
 
 
-_KINDS = ("half_space", "inside_sphere", "outside_sphere", "inside_circle", "outside_circle", "joint_range")
+_KINDS = ("half_space", "inside_sphere", "outside_sphere", "inside_circle", "outside_circle", "joint_range",
+          "distance", "self_collision")
 
 
-def _constraint(r: _Reader):
+def _obstacles(entries, file: Path) -> list:
+    """[[obstacles]]: name, shape (sphere, box, cylinder, capsule with their sizes, or mesh: file, scale), position,
+    rpy (rad, URDF order), and an optional [obstacles.motion] table (kind and its keys, smgym.geometry.motion)."""
+    from .geometry import make
+    from .geometry.motion import make_motion
+    from .geometry.obstacles import Obstacle
+    from .robots.transforms import pose, rpy
+
+    if not isinstance(entries, list):
+        raise ScenarioError(f"{file}: obstacles must be an array of tables ([[obstacles]])")
+    out, seen = [], set()
+    for i, e in enumerate(entries):
+        r = _Reader(e, f"obstacles[{i}]", str(file))
+        name = r.text("name")
+        if name in seen:
+            raise r.err("name", f"repeated obstacle name {name!r}")
+        seen.add(name)
+        kind = r.text("shape", choices=("sphere", "box", "cylinder", "capsule", "mesh"))
+        if kind == "mesh":
+            from .geometry.meshes import load_convex
+
+            mesh = r.text("file")
+            scale = r.vec("scale", 3, default=[1.0, 1.0, 1.0], gt=0)
+            with r.building("file"):
+                shape = load_convex(_data_path(mesh, file), scale)
+        else:
+            sizes = {"sphere": ("r",), "box": ("size",), "cylinder": ("r", "length"), "capsule": ("r", "length")}
+            size = {k: (r.vec(k, 3, gt=0) if k == "size" else r.num(k, gt=0)) for k in sizes[kind]}
+            with r.building("shape"):
+                shape = make(kind, **size)
+        start = pose(r.vec("position", 3), rpy(*r.vec("rpy", 3, default=[0.0, 0.0, 0.0])))
+        spec = r.raw("motion", None)
+        with r.building("motion"):
+            if spec is None:
+                motion = make_motion("static", start)
+            else:
+                m = _Reader(spec, f"{r.where}.motion", r.file)
+                mkind = m.text("kind")
+                params = {k: m.raw(k) for k in spec if k != "kind"}
+                motion = make_motion(mkind, start, **params)
+        r.done()
+        out.append(Obstacle(name, shape, motion))
+    return out
+
+
+class _Geometry:
+    """What the distance kinds of one scenario share: the robot's link shapes (``smgym.geometry.links``: a URDF
+    robot's collisions, its fixed_joints held; capsules of [robot] link_radius for the model arms), made when first
+    asked for, and the obstacles."""
+
+    def __init__(self, robot, urdf, robot_table: Mapping, fixed: Mapping, link_radius: float | None, obstacles: list):
+        self.robot, self.urdf, self.table, self.fixed = robot, urdf, robot_table, fixed
+        self.link_radius, self.obstacles = link_radius, obstacles
+        self._links = None
+
+    def links(self):
+        if self._links is None:
+            from .geometry.links import for_robot
+
+            self._links = for_robot(self.robot, self.urdf, self.table.get("base_link"), self.table.get("tip_link"),
+                                    self.fixed, self.link_radius)
+        return self._links
+
+
+def _distance(r: _Reader, kind: str, geometry: _Geometry, names, K):
+    """A distance (link, obstacle) or self_collision (link, link) kind: sigma = (d_safe - d) / scale."""
+    from .constraints import Distance
+
+    links = geometry.links()
+    shape_names = [s.name for s in links]
+    d_safe = r.num("d_safe", 0.02, ge=0)
+    influence = r.num("influence", max(0.1, 2 * d_safe + 0.05), gt=0)
+    scale = r.num("scale", 1.0, gt=0)
+    chosen = r.texts("links", None) or shape_names
+    unknown = sorted(set(chosen) - set(shape_names))
+    if unknown:
+        raise r.err("links", f"unknown link shapes {unknown}; the robot's are {shape_names}")
+    if kind == "distance":
+        obstacle_names = [o.name for o in geometry.obstacles]
+        others = r.texts("obstacles", None) or obstacle_names
+        unknown = sorted(set(others) - set(obstacle_names))
+        if unknown or not others:
+            raise r.err("obstacles", f"unknown obstacles {unknown}; the scenario's are {obstacle_names}")
+        pairs = [(a, b) for b in others for a in chosen]
+    else:
+        from .geometry.links import self_pairs
+
+        ignore = [tuple(p) for p in r.raw("ignore", [])]
+        samples = int(r.num("samples", 200, ge=1, integer=True))
+        q = _samples(geometry.robot, samples)
+        with r.building("ignore"):
+            index = self_pairs(geometry.robot, links, q, ignore=ignore)
+        keep = set(chosen)
+        pairs = [(links[i].name, links[j].name) for i, j in index if links[i].name in keep and links[j].name in keep]
+    with _wrapped(f"{r.file}: {r.where} ({kind})"):
+        return Distance(links, geometry.obstacles, pairs, d_safe=d_safe, influence=influence, scale=scale,
+                        names=names, K=K)
+
+
+def _samples(robot, count: int) -> np.ndarray:
+    """``count`` configurations (count, n) for the self-collision pair check: the zero pose first, then seeded draws
+    within the joint limits (+-pi where a joint has none)."""
+    lim = robot.limits
+    lo = np.where(np.isfinite(lim.lower), lim.lower, -math.pi)
+    hi = np.where(np.isfinite(lim.upper), lim.upper, math.pi)
+    q = np.random.default_rng(0).uniform(lo, hi, (count, robot.n))
+    q[0] = np.clip(0.0, lo, hi)
+    return q
+
+
+def _constraint(r: _Reader, geometry: _Geometry | None = None):
     kind = r.text("kind", choices=_KINDS)
     names = r.texts("names", None)
     K = r.raw("K", None)
     K = None if K is None else (r.vec("K", gt=0) if isinstance(K, list) else r.num("K", gt=0))
     building = _wrapped(f"{r.file}: {r.where} ({kind})")
-    if kind == "joint_range":
+    if kind in ("distance", "self_collision"):
+        if geometry is None:
+            raise r.err("kind", f"{kind} constraints need the scenario's geometry")
+        c = _distance(r, kind, geometry, names, K)
+    elif kind == "joint_range":
         joints = r.texts("joints")
         if r.has("max"):  # eqs. (57), (58): |q| <= q_max
             q_max = r.vec("max", gt=0)

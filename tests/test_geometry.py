@@ -344,7 +344,7 @@ def test_point_velocity_matches_finite_differences_of_the_pose(name):
     for t in TIMES:
         if kind == "waypoints":  # central differences across a corner would average two segments' velocities
             s = (m.speed * t) % (m.speed * m.period)  # arc length along one round
-            assert np.min(np.abs(s - m._arc)) > 1e-3, t
+            assert np.min(np.abs(s - m.arc)) > 1e-3, t
         world = (m.pose(t) @ local.T).T[:, :3]
         fd = ((m.pose(t + h) @ local.T).T[:, :3] - (m.pose(t - h) @ local.T).T[:, :3]) / (2 * h)
         np.testing.assert_allclose(m.point_velocity(t, world), fd, atol=1e-7)

@@ -102,43 +102,73 @@ class Distance(Constraint):
             if not 0 <= s.link <= robot.n:
                 raise ValueError(f"distance: link shape {s.name!r} is on link {s.link}; the chain has links "
                                  f"0..{robot.n}")
+        S = len(self.links)
         self._link_of = np.array([s.link for s in self.links], dtype=int)
-        self._offsets = np.stack([np.asarray(s.offset, dtype=float) for s in self.links]) if self.links \
-            else np.zeros((0, 4, 4))
-        self._link_bodies = [Body(s.shape) for s in self.links]
-        self._obstacle_bodies = [Body(o.shape) for o in self.obstacles]
+        self._offsets = np.stack([np.asarray(s.offset, dtype=float) for s in self.links]) if S else np.zeros((0, 4, 4))
+        # each link shape's bounding sphere: its centre in the chain frame of its link (S, 4) and radius (S,)
+        local = [_bounding_sphere(s.shape) for s in self.links]
+        self._centre_local = np.array([o @ np.append(c, 1.0) for o, (c, _) in zip(self._offsets, local)]).reshape(S, 4)
+        self._link_r = np.array([r for _, r in local])
+        self._bodies = [Body(s.shape) for s in self.links] + [Body(o.shape) for o in self.obstacles]
         self._motions = [o.motion for o in self.obstacles]
-        n_links = len(self.links)
+        # each obstacle's axis-aligned box about its origin (O, 3) x 2 (the motions translate only)
+        start = [o.motion.pose(0.0) for o in self.obstacles]
+        box = [_aabb(o.shape, T) for o, T in zip(self.obstacles, start)]
+        self._box_lo = np.array([lo - T[:3, 3] for (lo, _), T in zip(box, start)]).reshape(-1, 3)
+        self._box_hi = np.array([hi - T[:3, 3] for (_, hi), T in zip(box, start)]).reshape(-1, 3)
+        for body, T in zip(self._bodies[S:], start):
+            body.place(T)
+        self._is_moving = [getattr(o, "moving", True) for o in self.obstacles]
+        self._moving = [j for j, m in enumerate(self._is_moving) if m]
+        self._origin = np.array([T[:3, 3] for T in start]).reshape(-1, 3)
         index = {s.name: i for i, s in enumerate(self.links)}
-        index.update({o.name: n_links + j for j, o in enumerate(self.obstacles)})
+        index.update({o.name: S + j for j, o in enumerate(self.obstacles)})
         self._a = np.array([index[a] for a, _ in self.pairs], dtype=int)
         self._b = np.array([index[b] for _, b in self.pairs], dtype=int)
-        self._radius = np.array([s.shape.radius for s in self.links] + [o.shape.radius for o in self.obstacles])
-        self._bodies = self._link_bodies + self._obstacle_bodies
+        self._self = self._b < S  # link-link rows
+        self._ob = np.where(self._self, 0, self._b - S)  # the obstacle of each link-obstacle row
         m = 0.5 * (self.d_safe + self.influence)
         self._m, self._w = m, self.influence - m
         self._far = (self.d_safe - 0.5 * (m + self.influence)) / self.scale  # sigma beyond the influence distance
 
-    def place(self, kin: KinState, t: float) -> np.ndarray:
-        """Put every shape at its pose for ``kin`` and time ``t``; returns the shapes' centres (S + O, 3) m."""
-        poses = kin.frames[self._link_of] @ self._offsets  # (S, 4, 4)
-        for body, T in zip(self._link_bodies, poses):
-            body.place(T)
-        for body, motion in zip(self._obstacle_bodies, self._motions):
-            body.place(motion.pose(t))
-        return np.array([b.center for b in self._bodies]).reshape(-1, 3)
+    def broad_phase(self, kin: KinState, t: float) -> np.ndarray:
+        """Lower bounds (k,) m on each row's distance: between the link shapes' bounding spheres, or from a link's
+        sphere to the obstacle's axis-aligned box; a row whose bound reaches its influence distance is surely
+        beyond it."""
+        c = np.einsum("sij,sj->si", kin.frames[self._link_of], self._centre_local)[:, :3]  # (S, 3) sphere centres
+        origin = self._origin
+        for j in self._moving:  # the static obstacles' origins stay where bind put them
+            origin[j] = self._motions[j].pose(t)[:3, 3]
+        ca, ra = c[self._a], self._link_r[self._a]
+        lo, hi = origin[self._ob] + self._box_lo[self._ob], origin[self._ob] + self._box_hi[self._ob]
+        out = np.linalg.norm(np.maximum(np.maximum(lo - ca, ca - hi), 0.0), axis=1) - ra  # sphere to box
+        if self._self.any():
+            b = np.where(self._self, self._b, 0)
+            pair = np.linalg.norm(ca - c[b], axis=1) - ra - self._link_r[b]
+            out = np.where(self._self, pair, out)
+        return out
 
     def evaluate(self, kin: KinState, t: float, sigma: np.ndarray, grad: np.ndarray, dsdt: np.ndarray) -> None:
+        from ..control.kernels import witness_rate
         from ..geometry import normal, signed_distance
 
-        centres = self.place(kin, t)
-        gap = np.linalg.norm(centres[self._a] - centres[self._b], axis=1) - self._radius[self._a] \
-            - self._radius[self._b]
-        near = gap < self.influence  # the broad phase: the others are surely beyond d_i
+        near = np.flatnonzero(self.broad_phase(kin, t) < self.influence)  # the others are surely beyond d_i
         sigma[:] = self._far
         grad[:] = 0.0
-        n_links = len(self.links)
-        for i in np.flatnonzero(near):
+        if near.size == 0:
+            return
+        S = len(self.links)
+        used = np.zeros(len(self._bodies), dtype=bool)
+        used[self._a[near]] = True
+        used[self._b[near]] = True
+        links = np.flatnonzero(used[:S])
+        for i, T in zip(links, kin.frames[self._link_of[links]] @ self._offsets[links]):
+            self._bodies[i].place(T)
+        for j in self._moving:
+            if used[S + j]:
+                self._bodies[S + j].place(self._motions[j].pose(t))
+        frames = kin.frames
+        for i in near:
             a, b = int(self._a[i]), int(self._b[i])
             A, Bd = self._bodies[a], self._bodies[b]
             d, pa, pb = signed_distance(A, Bd)
@@ -149,12 +179,36 @@ class Distance(Constraint):
                 s, ds = d - (d - m) ** 2 / (2.0 * w), 1.0 - (d - m) / w
             else:
                 continue
-            sigma[i] = (self.d_safe[i] - s) / self.scale[i]
+            scale = self.scale[i]
+            sigma[i] = (self.d_safe[i] - s) / scale
             nv = normal(d, pa, pb, A, Bd)
-            dd = -(nv @ kin.jacobian_at(int(self._link_of[a]), pa)[0])  # d d / d q from a's witness
-            if b < n_links:
-                dd += nv @ kin.jacobian_at(int(self._link_of[b]), pb)[0]
-            else:  # an obstacle: its motion moves the witness p_b (Sec. 4.6)
-                v = self._motions[b - n_links].point_velocity(t, pb)
-                dsdt[i] = -ds * float(nv @ v) / self.scale[i]
-            grad[i] = (-ds / self.scale[i]) * dd
+            g = grad[i]  # -s'(d) / scale n^T (J_b(p_b) - J_a(p_a)), the witnesses' Jacobians
+            witness_rate(frames, int(self._link_of[a]), pa, nv, ds / scale, g)
+            if b < S:
+                witness_rate(frames, int(self._link_of[b]), pb, nv, -ds / scale, g)
+            elif self._is_moving[b - S]:  # an obstacle: its motion moves the witness p_b (Sec. 4.6)
+                v = self._motions[b - S].point_velocity(t, pb)
+                dsdt[i] = -ds * float(nv @ v) / scale
+
+def _bounding_sphere(shape) -> tuple[np.ndarray, float]:
+    """A sphere holding ``shape``: centre (3,) in its frame and radius (m); a convex's about its box's middle."""
+    if shape.kind == "convex":
+        v = shape.vertices
+        c = 0.5 * (v.min(axis=0) + v.max(axis=0))
+        return c, float(np.sqrt(((v - c) ** 2).sum(axis=1).max()))
+    return np.zeros(3), float(shape.radius)
+
+
+def _aabb(shape, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The world axis-aligned box (lo (3,), hi (3,)) of ``shape`` with its frame at ``T`` (4, 4)."""
+    R, p = T[:3, :3], T[:3, 3]
+    if shape.kind == "convex":
+        w = shape.vertices @ R.T + p
+        return w.min(axis=0), w.max(axis=0)
+    if shape.kind == "box":
+        half = np.abs(R) @ (0.5 * np.asarray(shape.size))
+    elif shape.kind == "sphere":
+        half = np.full(3, shape.r)
+    else:  # cylinder, capsule: the axis (z) segment's extent plus the radius in every direction
+        half = np.abs(R[:, 2]) * (0.5 * shape.length) + shape.r
+    return p - half, p + half

@@ -1,4 +1,5 @@
-"""The per-joint and per-row loops of a filter that knows the joints' limits, compiled by numba.
+"""Small per-joint and per-row loops, compiled by numba: those of a filter that knows the joints' limits, and the
+witness-point rates of the distance rows.
 
 One control period of such a filter needs a dozen small vector operations (the rate-limited velocity, each row's
 rate and stopping distance, the braking-aware phi); as numpy calls each costs 0.3-1 us of overhead whatever its
@@ -112,3 +113,16 @@ def task_progress(J, qdot, qdot_cmd, default: float) -> float:
         return default
     rho = num / vv
     return 0.0 if rho < 0.0 else (1.0 if rho > 1.0 else rho)
+
+
+@njit(cache=True)
+def witness_rate(frames, link: int, p, n, sign: float, out) -> None:
+    """Add sign * n . (J(p) column k) to ``out`` (n_joints,) for the point ``p`` (3,) rigidly attached to chain link
+    ``link``: column k (k < link) of its Jacobian is z_k x (p - o_k) (eq. 2) with z_k, o_k joint k's axis and origin
+    (``frames`` (n + 1, 4, 4), ``KinState.frames``), so the entry is n . (z_k x (p - o_k)). A distance row's
+    gradient is d d / d q = n^T (J_b(p_b) - J_a(p_a)) (``smgym.constraints.distance``)."""
+    for k in range(link):
+        f = frames[k + 1]
+        rx, ry, rz = p[0] - f[0, 3], p[1] - f[1, 3], p[2] - f[2, 3]
+        zx, zy, zz = f[0, 2], f[1, 2], f[2, 2]
+        out[k] += sign * (n[0] * (zy * rz - zz * ry) + n[1] * (zz * rx - zx * rz) + n[2] * (zx * ry - zy * rx))

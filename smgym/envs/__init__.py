@@ -18,6 +18,7 @@ ENV_IDS = {
     "smgym/Iiwa-Track-v0": "iiwa-track",
     "smgym/Planar6R-Reach-v0": "planar6r-reach",
     "smgym/Panda-Reach-v0": "panda-reach",
+    "smgym/Iiwa-Shelf-v0": "iiwa-shelf",
 }
 
 

@@ -101,7 +101,9 @@ class PyBulletBackend:
     """The arm in PyBullet (DIRECT, or GUI), each joint a velocity motor within the URDF's force limit.
 
     One physics step per control period (the physics step is the control period ``dt``), gravity -9.81 m/s^2
-    along world z. The scenario's URDF is its file, or one generated from the model's parameters.
+    along world z. The scenario's URDF is its file, or one generated from the model's parameters. The scenario's
+    obstacles are fixed collision bodies (``obstacles``, ``smgym.envs.obstacle_bodies``), the moving ones placed at
+    their poses before each step (``t``, s since the reset).
     """
 
     name = "pybullet"
@@ -121,15 +123,27 @@ class PyBulletBackend:
             p.configureDebugVisualizer(p.COV_ENABLE_GUI, 0, physicsClientId=cid)
         self._step_sim = p.stepSimulation
         self._kw = {"physicsClientId": cid}
+        self.obstacles = None
+        self.t = 0.0  # s, the time of the next physics step (the moving obstacles' clock)
+        if scenario.obstacles:
+            from .obstacle_bodies import ObstacleBodies
+
+            self.obstacles = ObstacleBodies(cid, scenario.obstacles)
 
     def reset(self, q: np.ndarray, qdot: np.ndarray | None = None) -> None:
         self.arm.reset(q, qdot)
+        self.t = 0.0
+        if self.obstacles is not None:
+            self.obstacles.place(0.0)
 
     def read(self) -> tuple[np.ndarray, np.ndarray]:
         return self.arm.read()
 
     def apply(self, qdot: np.ndarray) -> None:
         self.arm.command(qdot)
+        if self.obstacles is not None:
+            self.obstacles.place(self.t)
+        self.t += self.dt
         try:
             self._step_sim(**self._kw)
         except self._p.error:

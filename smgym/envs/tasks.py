@@ -64,7 +64,8 @@ class ReachTask:
     """Reach a goal drawn at reset: the task point at a random configuration inside every constraint.
 
     Configurations are drawn uniformly in the goal box of the scenario's ``[goal]`` table and kept when every
-    constraint has sigma <= -margin, so the goal is reachable with the constraints fulfilled. Never done by
+    constraint has sigma <= -margin (and the task point lies in the goal region, if the table sets one), so the
+    goal is reachable with the constraints fulfilled. Never done by
     itself; the environment ends the episode when the goal is within the success tolerance.
     """
 
@@ -79,7 +80,7 @@ class ReachTask:
         self.upper = g.upper if g.upper is not None else np.where(np.isfinite(lim.upper), lim.upper, math.pi)
         if np.any(self.lower >= self.upper):
             raise ValueError(f"goal box: lower {self.lower.tolist()} must be below upper {self.upper.tolist()}")
-        self.margin, self.max_tries = g.margin, g.max_tries
+        self.margin, self.max_tries, self.region = g.margin, g.max_tries, g.region
         self.m = sc.task.m
         self.goal = self.task.position(sc.robot.forward(sc.q0)).copy()
         self.goal_q = sc.q0.copy()
@@ -93,8 +94,11 @@ class ReachTask:
         for _ in range(self.max_tries):
             q = rng.uniform(self.lower, self.upper)
             kin = self.robot.forward(q)
+            p = self.task.position(kin)
+            if self.region is not None and not (np.all(p >= self.region[0]) and np.all(p <= self.region[1])):
+                continue
             if self.constraints.evaluate(kin, 0.0).sigma.max(initial=-np.inf) <= -self.margin:
-                self.goal = self.task.position(kin).copy()
+                self.goal = p.copy()
                 self.goal_q = q
                 return
         raise RuntimeError(f"no goal inside the constraints (margin {self.margin}) in {self.max_tries} draws; "

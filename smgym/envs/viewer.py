@@ -63,6 +63,11 @@ class Viewer:
             self._own = True
         self.drawing, self.camera = build_scene(self.client, env.scenario, width=env.render_size[0],
                                                  height=env.render_size[1])
+        self.obstacles = None  # the PyBullet backend's client holds them already
+        if self._own and env.scenario.obstacles:
+            from .obstacle_bodies import ObstacleBodies
+
+            self.obstacles = ObstacleBodies(self.client, env.scenario.obstacles)
         self._last = None
 
     def render(self) -> np.ndarray | None:
@@ -70,6 +75,8 @@ class Viewer:
         if self.arm is not None:
             self.arm.reset(env.backend.read()[0])
         self.drawing.update(env.elapsed_steps * env.dt)
+        if self.obstacles is not None:
+            self.obstacles.place(env.elapsed_steps * env.dt)
         if env.task.kind == "reach":
             self.drawing.set_goal(embed(env.point.axes, env.task.goal))
         if not self.gui:

@@ -30,7 +30,7 @@ import numpy as np
 from .._checks import finite_array, positive
 from ..robots.chain import SerialChain
 from ..robots.transforms import pose, rpy, z_to
-from ..robots.urdf import _floats, _Joint, _parse  # the joint tree exactly as from_urdf reads it
+from ..robots.urdf import Joint, floats, joints_by_child  # the joint tree exactly as from_urdf reads it
 from .distance import Body, signed_distance
 from .meshes import load_convex
 from .shapes import Box, Capsule, Cylinder, Shape, Sphere
@@ -167,7 +167,7 @@ def _geometry(geom: ET.Element | None, urdf: Path, what: str) -> Shape:
         if g.tag == "box":
             if g.get("size") is None:
                 raise ValueError(f"{what}: <box> needs a 'size' attribute")
-            return Box(tuple(_floats(g.get("size"), (), f"{what} box size")))
+            return Box(tuple(floats(g.get("size"), (), f"{what} box size")))
         if g.tag == "sphere":
             return Sphere(_attr(g, "radius", what))
         if g.tag == "cylinder":
@@ -178,7 +178,7 @@ def _geometry(geom: ET.Element | None, urdf: Path, what: str) -> Shape:
             name = g.get("filename")
             if not name:
                 raise ValueError(f"{what}: <mesh> needs a filename")
-            scale = _floats(g.get("scale"), (1.0, 1.0, 1.0), f"{what} mesh scale")
+            scale = floats(g.get("scale"), (1.0, 1.0, 1.0), f"{what} mesh scale")
             return load_convex(resolve_mesh(name, urdf), scale)
     raise ValueError(f"{what}: unknown geometry <{g.tag}>; known are box, sphere, cylinder, capsule and mesh")
 
@@ -198,7 +198,7 @@ class _named:
         return False
 
 
-def _joint_motion(j: _Joint, value: float) -> np.ndarray:
+def _joint_motion(j: Joint, value: float) -> np.ndarray:
     """A movable joint's transform (4, 4) from its parent link to its child held at ``value`` (rad or m)."""
     axis = j.axis / np.linalg.norm(j.axis)
     if j.kind == "prismatic":
@@ -227,7 +227,7 @@ def link_groups(chain: SerialChain, urdf: str | Path, base_link: str | None = No
         root = ET.parse(urdf).getroot()
     except (OSError, ET.ParseError) as e:
         raise ValueError(f"cannot read URDF {urdf}: {e}") from None
-    by_child = _parse(root)
+    by_child = joints_by_child(root)
     links = [lk.get("name") for lk in root.findall("link")]
     joints = {j.name: j for j in by_child.values()}
     if base_link is None:
@@ -247,7 +247,7 @@ def link_groups(chain: SerialChain, urdf: str | Path, base_link: str | None = No
         raise ValueError(f"URDF {urdf.name} has no joints {missing} of chain {chain.name!r}; its joints are "
                          f"{list(joints)}")
 
-    def rigid(j: _Joint) -> np.ndarray | None:  # the parent -> child transform of a joint that does not move
+    def rigid(j: Joint) -> np.ndarray | None:  # the parent -> child transform of a joint that does not move
         if j.name in chain.joint_names:
             return None
         if j.kind == "fixed":
@@ -259,7 +259,7 @@ def link_groups(chain: SerialChain, urdf: str | Path, base_link: str | None = No
             return _joint_motion(j, held[j.name])
         return None
 
-    children: dict[str, list[_Joint]] = {}
+    children: dict[str, list[Joint]] = {}
     for j in by_child.values():
         children.setdefault(j.parent, []).append(j)
     align = _builder_frames(chain)
@@ -317,26 +317,30 @@ def from_urdf_collisions(chain: SerialChain, urdf: str | Path, base_link: str | 
         for i, col in enumerate(lk.findall("collision")):
             what = f"URDF {urdf.name} link {name!r} collision {i + 1}"
             o = col.find("origin")
-            xyz = _floats(o.get("xyz") if o is not None else None, (0, 0, 0), f"{what} origin xyz")
-            ang = _floats(o.get("rpy") if o is not None else None, (0, 0, 0), f"{what} origin rpy")
+            xyz = floats(o.get("xyz") if o is not None else None, (0, 0, 0), f"{what} origin xyz")
+            ang = floats(o.get("rpy") if o is not None else None, (0, 0, 0), f"{what} origin rpy")
             shape = _geometry(col.find("geometry"), urdf, what)
             out.append(LinkShape(name if i == 0 else f"{name}#{i + 1}", k, shape, T @ pose(xyz, rpy(*ang))))
     return tuple(out)
 
 
 # ---------------------------------------------------------------------------------------------- scenarios
+def for_robot(chain: SerialChain, urdf: str | Path | None, base_link: str | None = None, tip_link: str | None = None,
+              held: Mapping[str, float] | None = None, radius: float | None = None) -> tuple[LinkShape, ...]:
+    """A URDF robot's collisions (``from_urdf_collisions``), or with ``urdf`` None (a parametric model: planar,
+    puma560) the capsules of its generated URDF's links, of ``radius`` (m; default ``LINK_RADIUS``, the radius of the
+    generated URDF's cylinders)."""
+    if urdf is not None:
+        return from_urdf_collisions(chain, urdf, base_link, tip_link, held=held)
+    return capsules(chain, LINK_RADIUS if radius is None else radius)
+
+
 def for_scenario(sc: Scenario, radius: float | None = None) -> tuple[LinkShape, ...]:
-    """The link shapes of a loaded scenario (``smgym.scenario.load``): a URDF robot's collisions (its base and tip
-    links as the scenario gives them, its ``fixed_joints`` held), or for a parametric model (planar, puma560) the
-    capsules of its generated URDF's links, of ``radius`` (m; default the scenario's ``[robot] link_radius``, else
-    ``LINK_RADIUS``, the radius of the generated URDF's cylinders)."""
-    if sc.urdf is not None:
-        spec = sc.raw.get("robot", {})
-        return from_urdf_collisions(sc.robot, sc.urdf, spec.get("base_link"), spec.get("tip_link"),
-                                    held=sc.fixed_joints)
-    if radius is None:
-        radius = sc.link_radius if sc.link_radius is not None else LINK_RADIUS
-    return capsules(sc.robot, radius)
+    """The link shapes of a loaded scenario (``smgym.scenario.load``): ``for_robot`` with its base and tip links,
+    its ``fixed_joints`` held, and ``radius`` (default the scenario's ``[robot] link_radius``)."""
+    spec = sc.raw.get("robot", {})
+    return for_robot(sc.robot, sc.urdf, spec.get("base_link"), spec.get("tip_link"), sc.fixed_joints,
+                     sc.link_radius if radius is None else radius)
 
 
 # ---------------------------------------------------------------------------------------------- self-collision

@@ -186,7 +186,8 @@ class Waypoints(ObstacleMotion):
     """A piecewise-linear path from the start position through ``points`` (k, 3) at constant ``speed`` (m/s),
     then, with ``loop``, straight back to the start and round again; without it, back along the same points to the
     start and out again (ping-pong). Translation only. The velocity is each segment's (piecewise constant; at a
-    corner, the next segment's). Zero-length segments (a point repeating the one before) are skipped.
+    corner, the next segment's). Zero-length segments (a point repeating the one before) are skipped. ``arc`` is
+    the arc length (m) at each node of one period's path, from 0 to the period's length.
     """
 
     start: np.ndarray
@@ -194,7 +195,7 @@ class Waypoints(ObstacleMotion):
     speed: float
     loop: bool = True
     _nodes: np.ndarray = field(init=False, repr=False)
-    _arc: np.ndarray = field(init=False, repr=False)
+    arc: np.ndarray = field(init=False, repr=False)
     _dirs: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -216,20 +217,20 @@ class Waypoints(ObstacleMotion):
         nodes = np.vstack([nodes[:-1][keep], nodes[-1]])
         seg, length = seg[keep], length[keep]
         for name, value in (("start", start), ("points", pts), ("speed", speed), ("loop", bool(self.loop)),
-                            ("_nodes", nodes), ("_arc", np.concatenate([[0.0], np.cumsum(length)])),
+                            ("_nodes", nodes), ("arc", np.concatenate([[0.0], np.cumsum(length)])),
                             ("_dirs", seg / length[:, None])):
             object.__setattr__(self, name, value)
 
     @property
     def period(self) -> float:
         """The time (s) of one round (the start back to the start)."""
-        return float(self._arc[-1]) / self.speed
+        return float(self.arc[-1]) / self.speed
 
     def _segment(self, t: float) -> tuple[int, float]:
         """(the segment index, the arc length into it in m) at ``t``."""
-        s = (self.speed * t) % self._arc[-1]
-        i = min(int(np.searchsorted(self._arc, s, side="right")) - 1, len(self._dirs) - 1)
-        return i, s - self._arc[i]
+        s = (self.speed * t) % self.arc[-1]
+        i = min(int(np.searchsorted(self.arc, s, side="right")) - 1, len(self._dirs) - 1)
+        return i, s - self.arc[i]
 
     def origin(self, t: float) -> np.ndarray:
         i, s = self._segment(t)

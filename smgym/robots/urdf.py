@@ -22,7 +22,10 @@ _MOVING = ("revolute", "continuous")
 
 
 @dataclass(frozen=True)
-class _Joint:
+class Joint:
+    """A URDF joint as the chain reads it: origin (4, 4) in the parent link, axis (3,), limits (lower, upper rad,
+    velocity rad/s, effort N m)."""
+
     name: str
     kind: str
     parent: str
@@ -32,7 +35,8 @@ class _Joint:
     limits: tuple[float, float, float, float]  # lower, upper, velocity, effort
 
 
-def _floats(text: str | None, default: Sequence[float], what: str) -> np.ndarray:
+def floats(text: str | None, default: Sequence[float], what: str) -> np.ndarray:
+    """Three numbers (3,) from a URDF attribute ``text`` (``default`` when absent); an error names ``what``."""
     if text is None:
         return np.asarray(default, dtype=float)
     try:
@@ -44,8 +48,9 @@ def _floats(text: str | None, default: Sequence[float], what: str) -> np.ndarray
     return v
 
 
-def _parse(root: ET.Element) -> dict[str, _Joint]:
-    joints: dict[str, _Joint] = {}
+def joints_by_child(root: ET.Element) -> dict[str, Joint]:
+    """Every joint of a parsed URDF, keyed by its child link."""
+    joints: dict[str, Joint] = {}
     for j in root.findall("joint"):
         name = j.get("name", "?")
         kind = j.get("type")
@@ -53,10 +58,10 @@ def _parse(root: ET.Element) -> dict[str, _Joint]:
         if kind is None or parent is None or child is None:
             raise ValueError(f"URDF joint {name!r} needs a type, a parent and a child")
         o = j.find("origin")
-        xyz = _floats(o.get("xyz") if o is not None else None, (0, 0, 0), f"joint {name} origin xyz")
-        ang = _floats(o.get("rpy") if o is not None else None, (0, 0, 0), f"joint {name} origin rpy")
+        xyz = floats(o.get("xyz") if o is not None else None, (0, 0, 0), f"joint {name} origin xyz")
+        ang = floats(o.get("rpy") if o is not None else None, (0, 0, 0), f"joint {name} origin rpy")
         a = j.find("axis")
-        axis = _floats(a.get("xyz") if a is not None else None, (1, 0, 0), f"joint {name} axis")
+        axis = floats(a.get("xyz") if a is not None else None, (1, 0, 0), f"joint {name} axis")
         lim = j.find("limit")
         inf = np.inf
         if lim is None:
@@ -69,7 +74,7 @@ def _parse(root: ET.Element) -> dict[str, _Joint]:
                 raise ValueError(f"URDF joint {name!r}: cannot parse its <limit> attributes") from None
             if kind == "continuous":  # no position limits, whatever lower/upper say; speed and effort stay
                 limits = (-inf, inf) + limits[2:]
-        joints[child.get("link")] = _Joint(
+        joints[child.get("link")] = Joint(
             name, kind, parent.get("link"), child.get("link"), pose(xyz, rpy(*ang)), axis, limits
         )
     return joints
@@ -95,7 +100,7 @@ def from_urdf(
         root = ET.parse(path).getroot()
     except (OSError, ET.ParseError) as e:
         raise ValueError(f"cannot read URDF {path}: {e}") from None
-    by_child = _parse(root)
+    by_child = joints_by_child(root)
     links = [lk.get("name") for lk in root.findall("link")]
     children = set(by_child)
     roots = [lk for lk in links if lk not in children]
@@ -113,7 +118,7 @@ def from_urdf(
         tip_link = leaves[0]
     if tip_link not in links:
         raise ValueError(f"URDF {path.name} has no link {tip_link!r}; links are {links}")
-    chain: list[_Joint] = []
+    chain: list[Joint] = []
     lk = tip_link
     while lk != base_link:
         if lk not in by_child:
@@ -149,7 +154,7 @@ def from_urdf(
     )
 
 
-def _reaches(link: str, ancestor: str, by_child: dict[str, _Joint]) -> bool:
+def _reaches(link: str, ancestor: str, by_child: dict[str, Joint]) -> bool:
     while link != ancestor:
         if link not in by_child:
             return False
