@@ -4,11 +4,13 @@ Three tables, written to benchmarks/results/collision.md:
 1. Cost of the distance rows of ``smgym/Iiwa-Shelf-v0`` (``ConstraintSet.evaluate``, µs per call, median of
    ``--calls``) at configurations of a random-action run: with the broad phase, and with every pair queried (the
    influence distance raised so that no pair is skipped), with the pairs queried per call.
-2. Control steps/s of the environment with the sliding-mode filter, random actions, both backends.
-3. The filters hold: the random, push and greedy sources in joint mode for ``--periods`` control periods per row,
-   unfiltered and under the sliding-mode and CBF-QP filters, on both backends: the largest distance-row sigma (m;
-   > 0 is closer than d_safe), its ratio to the filter's bound (51), and on PyBullet the control periods in which
-   PyBullet itself reports a contact between the arm's links and an obstacle (the base link on the table left out).
+2. Control steps/s of both collision environments (Iiwa-Shelf, and Panda-MovingObstacle, whose ball crosses the
+   workspace on a seeded path) with the sliding-mode filter, random actions, both backends.
+3. The filters hold, on both environments: the random, push and greedy sources in joint mode for ``--periods``
+   control periods per row, unfiltered and under the sliding-mode and CBF-QP filters, on both backends: the largest
+   distance-row sigma (m; > 0 is closer than d_safe), its ratio to the filter's bound (51), and on PyBullet the
+   agent steps after which PyBullet reports a contact between the arm's links and an obstacle (the base link on
+   the table left out).
 
     .venv/bin/python benchmarks/collision.py [--periods 10000] [--calls 300]
 """
@@ -29,6 +31,7 @@ from smgym.wrappers.safety_filter import SafetyFilter, filter_for
 
 OUT = Path(__file__).parent / "results" / "collision.md"
 ENV = "smgym/Iiwa-Shelf-v0"
+ENVS = ("smgym/Iiwa-Shelf-v0", "smgym/Panda-MovingObstacle-v0")
 
 
 def distance_rows(sc):
@@ -66,10 +69,11 @@ def cost_table(calls: int) -> list[str]:
 
 
 def speed_table(seconds: float = 3.0) -> list[str]:
-    lines = ["", f"Control steps/s of {ENV} with the sliding-mode filter, random actions, {seconds:.0f} s per row:", "",
-             "| backend | control steps/s |", "|---|---|"]
-    for backend in ("kinematic", "pybullet"):
-        env = gym.make(ENV, backend=backend)
+    lines = ["", f"Control steps/s with the sliding-mode filter, random actions, {seconds:.0f} s per row:", "",
+             "| env | distance rows | backend | control steps/s |", "|---|---|---|---|"]
+    for env_id, backend in ((e, b) for e in ENVS for b in ("kinematic", "pybullet")):
+        env = gym.make(env_id, backend=backend)
+        rows = len(distance_rows(env.unwrapped.scenario))
         env.reset(seed=0)
         steps, t0 = 0, time.perf_counter()
         while time.perf_counter() - t0 < seconds:
@@ -77,13 +81,13 @@ def speed_table(seconds: float = 3.0) -> list[str]:
             steps += env.unwrapped.frame_skip
             if terminated or truncated:
                 env.reset()
-        lines.append(f"| {backend} | {steps / (time.perf_counter() - t0):,.0f} |")
+        lines.append(f"| {env_id} | {rows} | {backend} | {steps / (time.perf_counter() - t0):,.0f} |")
         env.close()
     return lines
 
 
-def hold_row(backend: str, source: str, filt: str, periods: int) -> str:
-    env = gym.make(ENV, backend=backend)
+def hold_row(env_id: str, backend: str, source: str, filt: str, periods: int) -> str:
+    env = gym.make(env_id, backend=backend)
     base = env.unwrapped
     f = Recording(filter_for(base.scenario, filt, "joint", actuation=base.actuation), base.v_max)
     env = SafetyFilter(env, f)
@@ -108,7 +112,7 @@ def hold_row(backend: str, source: str, filt: str, periods: int) -> str:
     env.close()
     shown = "—" if bound is None else f"{ratio:.2f}"
     contacts = f"{touching}" if bullet is not None else "—"
-    return f"| {backend} | {source} | {filt} | {top:.4f} | {shown} | {contacts} |"
+    return f"| {env_id} | {backend} | {source} | {filt} | {top:.4f} | {shown} | {contacts} |"
 
 
 def main() -> None:
@@ -124,16 +128,17 @@ def main() -> None:
     lines += more
     head = ["", f"The filters hold ({args.periods} control periods per row, joint mode, seed 0; contacts: agent steps "
             "after which PyBullet reports an arm link touching an obstacle):", "",
-            "| backend | source | filter | max distance σ (m) | max σ / bound | PyBullet contacts |",
-            "|---|---|---|---|---|---|"]
+            "| env | backend | source | filter | max distance σ (m) | max σ / bound | PyBullet contacts |",
+            "|---|---|---|---|---|---|---|"]
     print("\n".join(head), flush=True)
     lines += head
-    for backend in ("kinematic", "pybullet"):
-        for source in ("random", "push", "greedy"):
-            for filt in ("none", "sliding-mode", "cbf-qp"):
-                line = hold_row(backend, source, filt, args.periods)
-                print(line, flush=True)
-                lines.append(line)
+    for env_id in ENVS:
+        for backend in ("kinematic", "pybullet"):
+            for source in ("random", "push", "greedy"):
+                for filt in ("none", "sliding-mode", "cbf-qp"):
+                    line = hold_row(env_id, backend, source, filt, args.periods)
+                    print(line, flush=True)
+                    lines.append(line)
     OUT.write_text("\n".join(lines) + "\n")
 
 

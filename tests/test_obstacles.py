@@ -82,3 +82,50 @@ OBSTACLE = '\n[[obstacles]]\nname = "{name}"\nshape = "{shape}"\nposition = [0, 
 def test_bad_obstacles_and_distance_rows_are_errors_naming_the_key(tmp_path, extra, match):
     with pytest.raises(scenario.ScenarioError, match=match):
         scenario.load(str(_with(extra, tmp_path)))
+
+
+def test_a_crossing_path_is_drawn_per_episode_and_moves_as_its_velocity_says():
+    """Crossing (the moving ball of Panda-MovingObstacle): the same seed draws the same path, another seed another;
+    the path stays in its box at a speed within its range; point_velocity matches central differences of pose
+    (h = 1e-6 s) away from the turns, to 1e-9 m/s (measured 3.5e-10, the differences' rounding)."""
+    from smgym.geometry.motion import Crossing
+    from smgym.robots.transforms import translation
+
+    m = Crossing(translation(0.45, 0.6, 0.35), [0.25, -0.6, 0.15], [0.65, 0.6, 0.6], [0.2, 0.5], along=1, reverse=True)
+    paths = []
+    for seed in (0, 0, 1):
+        m.reseed(np.random.default_rng(seed))
+        paths.append((m.a.copy(), m.b.copy(), m.speed))
+    assert np.array_equal(paths[0][0], paths[1][0]) and paths[0][2] == paths[1][2]
+    assert not np.array_equal(paths[0][0], paths[2][0])
+    assert 0.2 <= m.speed <= 0.5 and m.a[1] == 0.6 and m.b[1] == -0.6  # reverse: from the +y face to the -y one
+    period = 2 * m.length / m.speed
+    for t in np.linspace(0.01, 2 * period, 37):
+        if min(t % period, period - t % period, abs(t % period - period / 2)) < 1e-3:
+            continue  # a turn
+        fd = (m.pose(t + 1e-6)[:3, 3] - m.pose(t - 1e-6)[:3, 3]) / 2e-6
+        np.testing.assert_allclose(m.point_velocity(t, [0.0, 0.0, 0.0]), fd, rtol=0, atol=1e-9)
+        p = m.origin(t)
+        assert np.all(p >= m.low - 1e-12) and np.all(p <= m.high + 1e-12)
+    with pytest.raises(ValueError, match=r"crossing speed must be \(min, max\)"):
+        Crossing(np.eye(4), [0, 0, 0], [1, 1, 1], [0.5, 0.2])
+
+
+@pytest.mark.parametrize("backend", ["kinematic", "pybullet"])
+def test_the_moving_obstacle_environment_observes_the_ball_and_reseeds_its_path(backend):
+    env = gym.make("smgym/Panda-MovingObstacle-v0", backend=backend)
+    check_env(env.unwrapped, skip_render_check=True)
+    base = env.unwrapped
+    L = base.observation_layout
+    obs, _ = env.reset(seed=5)
+    ball = base.scenario.obstacles[0].motion
+    for _ in range(3):
+        obs, *_, info = env.step(np.zeros(base.n, dtype=np.float32))
+    t = base.elapsed_steps * base.dt
+    np.testing.assert_allclose(obs[L["obstacle_position"]], ball.origin(t), atol=1e-6)
+    np.testing.assert_allclose(obs[L["obstacle_velocity"]], ball.origin_velocity(t), atol=1e-6)
+    assert "ball/panda_hand" in info["sigma"] and any(k.startswith("self/") for k in info["sigma"])
+    first = ball.a.copy()
+    env.reset(seed=6)
+    assert not np.array_equal(first, ball.a)
+    env.close()

@@ -19,6 +19,7 @@ ENV_IDS = {
     "smgym/Planar6R-Reach-v0": "planar6r-reach",
     "smgym/Panda-Reach-v0": "panda-reach",
     "smgym/Iiwa-Shelf-v0": "iiwa-shelf",
+    "smgym/Panda-MovingObstacle-v0": "panda-moving-obstacle",
 }
 
 

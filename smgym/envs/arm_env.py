@@ -16,6 +16,7 @@ Observation: Box float32, the concatenation (``observation_layout`` gives each p
     target_vel (m)  reference velocity at full rate, dv/dlambda * lambda_dot_max, m/s (zeros for reach; the filter
                     slows the whole command, this included, by f_AR), bounds its path maximum
     sigma (N)       constraint values (<= 0 fulfilled), bounds +- 10
+    obstacle_position, obstacle_velocity (3 per moving obstacle, m and m/s), only when the scenario has them
 Every part is clipped into its bounds; ``info`` carries the raw values.
 
 Reward: -||target - position|| (m) at the end of the agent step; no other shaping.
@@ -44,6 +45,7 @@ from .faults import FAULT_KWARGS, Faults, FaultSpec
 from .tasks import make_task
 
 SIGMA_BOUND = 10.0
+OBSTACLE_SPEED_BOUND = 10.0  # m/s, the observation bound of a moving obstacle's velocity
 _ENV_KWARGS = ("scenario", "backend", "render_mode", "filter", "frame_skip", "control_dt", "width", "height",
                "report_timing", "actuation", *FAULT_KWARGS)
 
@@ -174,6 +176,12 @@ class ArmEnv(gym.Env):
         parts = [("q", q_lo, q_hi), ("qdot", -2 * self.v_max, 2 * self.v_max), ("position", p_lo, p_hi),
                  ("target", p_lo, p_hi), ("target_vel", -v, v),
                  ("sigma", np.full(N, -SIGMA_BOUND), np.full(N, SIGMA_BOUND))]
+        self._moving = [o.motion for o in self.scenario.obstacles if o.moving]
+        if self._moving:  # the moving obstacles' positions and velocities (m, m/s), 3 per obstacle
+            k = 3 * len(self._moving)
+            far = np.tile(base, len(self._moving))
+            parts += [("obstacle_position", far - reach - 2.0, far + reach + 2.0),
+                      ("obstacle_velocity", np.full(k, -OBSTACLE_SPEED_BOUND), np.full(k, OBSTACLE_SPEED_BOUND))]
         self.observation_layout: dict[str, slice] = {}
         start = 0
         for name, lo, _ in parts:
@@ -195,6 +203,10 @@ class ArmEnv(gym.Env):
         o[L["target"]] = target
         o[L["target_vel"]] = target_vel
         o[L["sigma"]] = self._ev.sigma
+        if self._moving:
+            t = self._step * self.dt
+            o[L["obstacle_position"]] = np.concatenate([m.origin(t) for m in self._moving])
+            o[L["obstacle_velocity"]] = np.concatenate([m.origin_velocity(t) for m in self._moving])
         return np.clip(o, self._obs_lo, self._obs_hi).astype(np.float32)
 
     # ------------------------------------------------------------------ what the loop holds (read-only)
@@ -266,6 +278,9 @@ class ArmEnv(gym.Env):
                 raise ValueError(f"options['q0'] must be {self.n} finite joint positions, got {options['q0']!r}")
         elif sc.env.q0_noise > 0.0:
             q0 = q0 + self.np_random.uniform(-sc.env.q0_noise, sc.env.q0_noise, self.n)
+        for motion in self._moving:  # a seeded path per episode (smgym.geometry.motion.Crossing)
+            if hasattr(motion, "reseed"):
+                motion.reseed(self.np_random)
         self.task.reset(self.np_random)
         self.backend.reset(q0)
         if self._limiter is not None:

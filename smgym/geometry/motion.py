@@ -20,7 +20,7 @@ import numpy as np
 
 from .._checks import positive
 
-MOTIONS = ("static", "linear", "circular", "waypoints")
+MOTIONS = ("static", "linear", "circular", "waypoints", "crossing")
 
 
 def _vector(name: str, value, shape: tuple[int | None, ...]) -> np.ndarray:
@@ -241,14 +241,71 @@ class Waypoints(ObstacleMotion):
         return self.speed * self._dirs[i]
 
 
+class Crossing(ObstacleMotion):
+    """Back and forth across a box at constant speed, on a path drawn afresh by ``reseed`` (each episode).
+
+    The path runs along axis ``along`` (0, 1, 2: x, y, z) from the box's face at ``low[along]`` to the one at
+    ``high[along]`` (or back, when ``reverse``), the other coordinates drawn uniformly inside ``low``..``high``
+    at each end, at a speed drawn in ``speed`` = (min, max) m/s; then back along the same segment (ping-pong).
+    Before any ``reseed`` it is the straight line through the box's middle at the mean speed. Translation only.
+    """
+
+    def __init__(self, start: np.ndarray, low, high, speed, along: int = 1, reverse: bool = False):
+        self.start = _pose(start)
+        self.low, self.high = _vector("crossing low", low, (3,)), _vector("crossing high", high, (3,))
+        if np.any(self.low >= self.high):
+            raise ValueError(f"obstacle motion crossing high must exceed low {self.low.tolist()} in every "
+                             f"coordinate, got {self.high.tolist()}")
+        sp = _vector("crossing speed", speed, (2,))
+        if not (0.0 < sp[0] <= sp[1]):
+            raise ValueError(f"obstacle motion crossing speed must be (min, max) with 0 < min <= max m/s, got "
+                             f"{sp.tolist()}")
+        if along not in (0, 1, 2) or isinstance(along, bool):
+            raise ValueError(f"obstacle motion crossing along must be 0, 1 or 2 (x, y, z), got {along!r}")
+        if not isinstance(reverse, bool):
+            raise ValueError(f"obstacle motion crossing reverse must be true or false, got {reverse!r}")
+        self.speed_range, self.along, self.reverse = sp, int(along), reverse
+        mid = 0.5 * (self.low + self.high)
+        self._path(mid, mid, float(sp.mean()))
+
+    def _path(self, a_mid: np.ndarray, b_mid: np.ndarray, speed: float) -> None:
+        k = self.along
+        a, b = a_mid.copy(), b_mid.copy()
+        a[k], b[k] = (self.high[k], self.low[k]) if self.reverse else (self.low[k], self.high[k])
+        self.a, self.b, self.speed = a, b, speed
+        d = b - a
+        self.length = float(np.linalg.norm(d))
+        self.direction = d / self.length
+
+    def reseed(self, rng: np.random.Generator) -> None:
+        """Draw a new path (its two ends and its speed) from ``rng``."""
+        a, b = rng.uniform(self.low, self.high), rng.uniform(self.low, self.high)
+        self._path(a, b, float(rng.uniform(*self.speed_range)))
+
+    def _phase(self, t: float) -> tuple[float, float]:
+        """(distance from a along the path (m), direction sign) at ``t``."""
+        s = (self.speed * t) % (2.0 * self.length)
+        return (s, 1.0) if s < self.length else (2.0 * self.length - s, -1.0)
+
+    def origin(self, t: float) -> np.ndarray:
+        s, _ = self._phase(t)
+        return self.a + s * self.direction
+
+    def origin_velocity(self, t: float) -> np.ndarray:
+        _, sign = self._phase(t)
+        return (sign * self.speed) * self.direction
+
+
 _KEYS = {"static": (Static, ()), "linear": (Linear, ("velocity",)), "circular": (Circular, ("center", "axis", "speed")),
-         "waypoints": (Waypoints, ("points", "speed", "loop"))}
-_OPTIONAL = {"waypoints": ("loop",)}
+         "waypoints": (Waypoints, ("points", "speed", "loop")),
+         "crossing": (Crossing, ("low", "high", "speed", "along", "reverse"))}
+_OPTIONAL = {"waypoints": ("loop",), "crossing": ("along", "reverse")}
 
 
 def make_motion(kind: str, start: np.ndarray, **params) -> ObstacleMotion:
     """A motion from a scenario table: ``kind`` in MOTIONS, the obstacle's ``start`` pose (4, 4) and its
-    parameters (linear: velocity; circular: center, axis, speed; waypoints: points, speed, optional loop=True).
+    parameters (linear: velocity; circular: center, axis, speed; waypoints: points, speed, optional loop=True;
+    crossing: low, high, speed = [min, max], optional along = 1 and reverse = false, drawn afresh by ``reseed``).
     Unknown kinds and keys, missing keys and bad values are ValueErrors naming them."""
     if kind not in _KEYS:
         raise ValueError(f"unknown obstacle motion {kind!r}; valid motions are {list(MOTIONS)}")
