@@ -15,8 +15,10 @@ midway between d_safe and the influence distance d_i, then bends smoothly (C^1) 
     s(d) = (m + d_i) / 2                      d >= d_i
 
 so a pair beyond d_i has a constant sigma and a zero gradient, exactly, and its gradient grows continuously as it
-comes in. The broad phase skips the distance query of a pair whose bounding spheres are farther apart than d_i
-(its d is then surely beyond d_i): those rows are reported at the constant, inactive.
+comes in. The broad phase (``Distance.broad_phase``) skips the distance query of a pair whose lower bound (a link
+shape's bounding sphere against the other link's sphere or the obstacle's axis-aligned box) reaches d_i (its d is
+then surely beyond d_i): those rows are reported at the constant, inactive. Obstacle motions translate only (the
+boxes move with their origins).
 """
 
 from __future__ import annotations
