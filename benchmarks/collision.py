@@ -72,7 +72,7 @@ def speed_table(seconds: float = 3.0) -> list[str]:
     lines = ["", f"Control steps/s with the sliding-mode filter, random actions, {seconds:.0f} s per row:", "",
              "| env | distance rows | backend | control steps/s |", "|---|---|---|---|"]
     for env_id, backend in ((e, b) for e in ENVS for b in ("kinematic", "pybullet")):
-        env = gym.make(env_id, backend=backend)
+        env = gym.make(env_id, backend=backend, filter="sliding-mode")
         rows = len(distance_rows(env.unwrapped.scenario))
         env.reset(seed=0)
         steps, t0 = 0, time.perf_counter()

@@ -127,27 +127,23 @@ class Distance(Constraint):
         index.update({o.name: S + j for j, o in enumerate(self.obstacles)})
         self._a = np.array([index[a] for a, _ in self.pairs], dtype=int)
         self._b = np.array([index[b] for _, b in self.pairs], dtype=int)
-        self._self = self._b < S  # link-link rows
-        self._ob = np.where(self._self, 0, self._b - S)  # the obstacle of each link-obstacle row
+        self._obstacle_of = np.where(self._b < S, -1, self._b - S)  # each row's obstacle, -1 for a link-link row
         m = 0.5 * (self.d_safe + self.influence)
         self._m, self._w = m, self.influence - m
         self._far = (self.d_safe - 0.5 * (m + self.influence)) / self.scale  # sigma beyond the influence distance
 
     def broad_phase(self, kin: KinState, t: float) -> np.ndarray:
         """Lower bounds (k,) m on each row's distance: between the link shapes' bounding spheres, or from a link's
-        sphere to the obstacle's axis-aligned box; a row whose bound reaches its influence distance is surely
-        beyond it."""
-        c = np.einsum("sij,sj->si", kin.frames[self._link_of], self._centre_local)[:, :3]  # (S, 3) sphere centres
+        sphere to the obstacle's axis-aligned box (a compiled loop, ``smgym.control.kernels.distance_bounds``); a
+        row whose bound reaches its influence distance is surely beyond it."""
+        from ..control.kernels import distance_bounds
+
         origin = self._origin
         for j in self._moving:  # the static obstacles' origins stay where bind put them
-            origin[j] = self._motions[j].pose(t)[:3, 3]
-        ca, ra = c[self._a], self._link_r[self._a]
-        lo, hi = origin[self._ob] + self._box_lo[self._ob], origin[self._ob] + self._box_hi[self._ob]
-        out = np.linalg.norm(np.maximum(np.maximum(lo - ca, ca - hi), 0.0), axis=1) - ra  # sphere to box
-        if self._self.any():
-            b = np.where(self._self, self._b, 0)
-            pair = np.linalg.norm(ca - c[b], axis=1) - ra - self._link_r[b]
-            out = np.where(self._self, pair, out)
+            origin[j] = self._motions[j].origin(t)
+        out = np.empty(len(self.pairs))
+        distance_bounds(kin.frames, self._link_of, self._centre_local, self._link_r, origin, self._box_lo,
+                        self._box_hi, self._a, self._b, self._obstacle_of, out)
         return out
 
     def evaluate(self, kin: KinState, t: float, sigma: np.ndarray, grad: np.ndarray, dsdt: np.ndarray) -> None:

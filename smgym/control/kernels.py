@@ -126,3 +126,34 @@ def witness_rate(frames, link: int, p, n, sign: float, out) -> None:
         rx, ry, rz = p[0] - f[0, 3], p[1] - f[1, 3], p[2] - f[2, 3]
         zx, zy, zz = f[0, 2], f[1, 2], f[2, 2]
         out[k] += sign * (n[0] * (zy * rz - zz * ry) + n[1] * (zz * rx - zx * rz) + n[2] * (zx * ry - zy * rx))
+
+
+@njit(cache=True)
+def distance_bounds(frames, link_of, centre_local, radius, origin, box_lo, box_hi, a, b, obstacle, out) -> None:
+    """Lower bounds (k,) m on the distance rows' distances, written into ``out`` (the broad phase of
+    ``smgym.constraints.distance``). Link shape s is inside the sphere of ``radius[s]`` about frames[link_of[s]] @
+    centre_local[s] ((S, 4), homogeneous); obstacle j inside the box origin[j] + box_lo[j] .. origin[j] + box_hi[j].
+    Row i pairs link shape a[i] with link shape b[i] when obstacle[i] < 0, else with obstacle obstacle[i]."""
+    for i in range(a.shape[0]):
+        s = a[i]
+        F = frames[link_of[s]]
+        c = centre_local[s]
+        x0 = F[0, 0] * c[0] + F[0, 1] * c[1] + F[0, 2] * c[2] + F[0, 3] * c[3]
+        x1 = F[1, 0] * c[0] + F[1, 1] * c[1] + F[1, 2] * c[2] + F[1, 3] * c[3]
+        x2 = F[2, 0] * c[0] + F[2, 1] * c[1] + F[2, 2] * c[2] + F[2, 3] * c[3]
+        j = obstacle[i]
+        if j >= 0:  # sphere to box: the distance from the centre to the box, less the radius
+            d2 = 0.0
+            for k, x in ((0, x0), (1, x1), (2, x2)):
+                lo, hi = origin[j, k] + box_lo[j, k], origin[j, k] + box_hi[j, k]
+                g = lo - x if x < lo else (x - hi if x > hi else 0.0)
+                d2 += g * g
+            out[i] = math.sqrt(d2) - radius[s]
+        else:  # sphere to sphere
+            t = b[i]
+            G = frames[link_of[t]]
+            e = centre_local[t]
+            y0 = G[0, 0] * e[0] + G[0, 1] * e[1] + G[0, 2] * e[2] + G[0, 3] * e[3]
+            y1 = G[1, 0] * e[0] + G[1, 1] * e[1] + G[1, 2] * e[2] + G[1, 3] * e[3]
+            y2 = G[2, 0] * e[0] + G[2, 1] * e[1] + G[2, 2] * e[2] + G[2, 3] * e[3]
+            out[i] = math.sqrt((x0 - y0) ** 2 + (x1 - y1) ** 2 + (x2 - y2) ** 2) - radius[s] - radius[t]
