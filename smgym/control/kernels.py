@@ -129,6 +129,14 @@ def witness_rate(frames, link: int, p, n, sign: float, out) -> None:
 
 
 @njit(cache=True)
+def _transformed(F, c) -> tuple[float, float, float]:
+    """The first three coordinates of F @ c: a (4, 4) transform of a homogeneous point (4,)."""
+    return (F[0, 0] * c[0] + F[0, 1] * c[1] + F[0, 2] * c[2] + F[0, 3] * c[3],
+            F[1, 0] * c[0] + F[1, 1] * c[1] + F[1, 2] * c[2] + F[1, 3] * c[3],
+            F[2, 0] * c[0] + F[2, 1] * c[1] + F[2, 2] * c[2] + F[2, 3] * c[3])
+
+
+@njit(cache=True)
 def distance_bounds(frames, link_of, centre_local, radius, origin, box_lo, box_hi, a, b, obstacle, out) -> None:
     """Lower bounds (k,) m on the distance rows' distances, written into ``out`` (the broad phase of
     ``smgym.constraints.distance``). Link shape s is inside the sphere of ``radius[s]`` about frames[link_of[s]] @
@@ -136,11 +144,7 @@ def distance_bounds(frames, link_of, centre_local, radius, origin, box_lo, box_h
     Row i pairs link shape a[i] with link shape b[i] when obstacle[i] < 0, else with obstacle obstacle[i]."""
     for i in range(a.shape[0]):
         s = a[i]
-        F = frames[link_of[s]]
-        c = centre_local[s]
-        x0 = F[0, 0] * c[0] + F[0, 1] * c[1] + F[0, 2] * c[2] + F[0, 3] * c[3]
-        x1 = F[1, 0] * c[0] + F[1, 1] * c[1] + F[1, 2] * c[2] + F[1, 3] * c[3]
-        x2 = F[2, 0] * c[0] + F[2, 1] * c[1] + F[2, 2] * c[2] + F[2, 3] * c[3]
+        x0, x1, x2 = _transformed(frames[link_of[s]], centre_local[s])
         j = obstacle[i]
         if j >= 0:  # sphere to box: the distance from the centre to the box, less the radius
             d2 = 0.0
@@ -151,9 +155,5 @@ def distance_bounds(frames, link_of, centre_local, radius, origin, box_lo, box_h
             out[i] = math.sqrt(d2) - radius[s]
         else:  # sphere to sphere
             t = b[i]
-            G = frames[link_of[t]]
-            e = centre_local[t]
-            y0 = G[0, 0] * e[0] + G[0, 1] * e[1] + G[0, 2] * e[2] + G[0, 3] * e[3]
-            y1 = G[1, 0] * e[0] + G[1, 1] * e[1] + G[1, 2] * e[2] + G[1, 3] * e[3]
-            y2 = G[2, 0] * e[0] + G[2, 1] * e[1] + G[2, 2] * e[2] + G[2, 3] * e[3]
+            y0, y1, y2 = _transformed(frames[link_of[t]], centre_local[t])
             out[i] = math.sqrt((x0 - y0) ** 2 + (x1 - y1) ** 2 + (x2 - y2) ** 2) - radius[s] - radius[t]

@@ -30,7 +30,7 @@ import numpy as np
 from .._checks import finite_array, positive
 from ..robots.chain import SerialChain
 from ..robots.transforms import pose, rpy, z_to
-from ..robots.urdf import Joint, floats, joints_by_child  # the joint tree exactly as from_urdf reads it
+from ..robots.urdf import Joint, floats, read_tree  # the joint tree exactly as from_urdf reads it
 from .distance import Body, signed_distance
 from .meshes import load_convex
 from .shapes import Box, Capsule, Cylinder, Shape, Sphere
@@ -223,12 +223,7 @@ def link_groups(chain: SerialChain, urdf: str | Path, base_link: str | None = No
             whose joints do not follow each other in the URDF, naming them.
     """
     urdf = Path(urdf)
-    try:
-        root = ET.parse(urdf).getroot()
-    except (OSError, ET.ParseError) as e:
-        raise ValueError(f"cannot read URDF {urdf}: {e}") from None
-    by_child = joints_by_child(root)
-    links = [lk.get("name") for lk in root.findall("link")]
+    root, by_child, links = read_tree(urdf)
     joints = {j.name: j for j in by_child.values()}
     if base_link is None:
         roots = [lk for lk in links if lk not in by_child]
@@ -307,7 +302,7 @@ def from_urdf_collisions(chain: SerialChain, urdf: str | Path, base_link: str | 
     """
     urdf = Path(urdf)
     groups = link_groups(chain, urdf, base_link, tip_link, held)
-    root = ET.parse(urdf).getroot()
+    root = read_tree(urdf)[0]
     out: list[LinkShape] = []
     for lk in root.findall("link"):
         name = lk.get("name")

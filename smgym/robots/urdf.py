@@ -80,6 +80,16 @@ def joints_by_child(root: ET.Element) -> dict[str, Joint]:
     return joints
 
 
+def read_tree(path: Path) -> tuple[ET.Element, dict[str, Joint], list[str]]:
+    """A URDF file's parsed root, its joints keyed by child link (``joints_by_child``) and its link names; an
+    unreadable file is a ValueError naming it."""
+    try:
+        root = ET.parse(path).getroot()
+    except (OSError, ET.ParseError) as e:
+        raise ValueError(f"cannot read URDF {path}: {e}") from None
+    return root, joints_by_child(root), [lk.get("name") for lk in root.findall("link")]
+
+
 def from_urdf(
     path: str | Path,
     *,
@@ -96,12 +106,7 @@ def from_urdf(
     the links), plus the tip link's origin when fixed joints lie beyond the last revolute joint.
     """
     path = Path(path)
-    try:
-        root = ET.parse(path).getroot()
-    except (OSError, ET.ParseError) as e:
-        raise ValueError(f"cannot read URDF {path}: {e}") from None
-    by_child = joints_by_child(root)
-    links = [lk.get("name") for lk in root.findall("link")]
+    root, by_child, links = read_tree(path)
     children = set(by_child)
     roots = [lk for lk in links if lk not in children]
     if base_link is None:
