@@ -16,7 +16,7 @@ import os
 import re
 import sys
 import tempfile
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -253,7 +253,8 @@ class GoalSpec:
     A configuration is drawn uniformly within ``lower``..``upper`` (rad, default the robot's limits or
     [-pi, pi]) and kept when every constraint has sigma <= -margin, so each goal is reachable inside the
     constraints. ``max_tries`` draws at most per goal. With ``region`` ((m,) lower, (m,) upper, in the task's
-    coordinates), a goal must also lie in that box (a shelf's compartment, say).
+    coordinates), a goal must also lie in that box (a shelf's compartment, say). ``margin_for`` gives the rows
+    whose names start with a prefix their own margin (``{"self/" = 0.0}``: self-collision rows need only hold).
     """
 
     margin: float = 0.05
@@ -261,6 +262,12 @@ class GoalSpec:
     upper: np.ndarray | None = None
     max_tries: int = 10000
     region: tuple[np.ndarray, np.ndarray] | None = None
+    margin_for: dict = field(default_factory=dict)
+
+    def margins(self, names: Sequence[str]) -> np.ndarray:
+        """Each row's margin (N,): ``margin_for``'s for the first prefix a name starts with, else ``margin``."""
+        return np.array([next((v for k, v in self.margin_for.items() if n.startswith(k)), self.margin)
+                         for n in names], dtype=float)
 
 
 def _cache_dir() -> Path:
@@ -338,6 +345,7 @@ def load(name_or_path: str | os.PathLike, overrides: Mapping[str, object] | Iter
             raw = tomllib.load(fh)
     except tomllib.TOMLDecodeError as e:
         raise ScenarioError(f"{file}: not valid TOML: {e}") from None
+    raw = _based(raw, file)
     notes = []
     if not overrides:
         return build(raw, file, notes)
@@ -359,6 +367,42 @@ def load(name_or_path: str | os.PathLike, overrides: Mapping[str, object] | Iter
                 raise UnknownSetting(f"{file}: --set {dotted[key]}: unknown key; valid keys are "
                                      f"{sorted(set(e.valid) | set(_valid_keys(given)))}", dotted[key]) from None
         raise
+
+
+def _based(raw: dict, file: Path, depth: int = 0) -> dict:
+    """A file with ``based_on = "NAME"`` is that scenario (from the same folder, so that relative paths mean the
+    same) with this file's tables merged in key by key, its arrays of tables (``[[constraints]]``,
+    ``[[obstacles]]``, ``[[robot.points]]``) appended, its other values replacing the base's, and the base's
+    constraints of the kinds in ``drop_constraints`` left out."""
+    if "based_on" not in raw:
+        if "drop_constraints" in raw:
+            raise ScenarioError(f"{file}: drop_constraints needs based_on")
+        return raw
+    name, drop = raw.pop("based_on"), raw.pop("drop_constraints", [])
+    if not isinstance(name, str) or depth > 8:
+        raise ScenarioError(f"{file}: based_on must name a scenario (at most 8 deep), got {name!r}")
+    base_file = file.parent / f"{name}.toml"
+    if not base_file.is_file():
+        raise ScenarioError(f"{file}: based_on {name!r}: no {base_file.name} beside it")
+    with open(base_file, "rb") as fh:
+        base = _based(tomllib.load(fh), base_file, depth + 1)
+    kinds = {e.get("kind") for e in base.get("constraints", []) if isinstance(e, dict)}
+    if not isinstance(drop, list) or not set(drop) <= kinds:
+        raise ScenarioError(f"{file}: drop_constraints {drop!r}: the base {name!r} has constraint kinds "
+                            f"{sorted(k for k in kinds if k)}")
+    base["constraints"] = [e for e in base.get("constraints", []) if e.get("kind") not in drop]
+
+    def merge(into: dict, new: dict) -> dict:
+        for k, v in new.items():
+            if isinstance(v, dict) and isinstance(into.get(k), dict):
+                merge(into[k], v)
+            elif isinstance(v, list) and v and all(isinstance(e, dict) for e in v) and isinstance(into.get(k), list):
+                into[k] = into[k] + v
+            else:
+                into[k] = v
+        return into
+
+    return merge(base, raw)
 
 
 def build(raw: dict, file: Path, notes: Iterable[str] = ()) -> Scenario:
@@ -534,7 +578,7 @@ def _urdf_file(r: _Reader, file: Path) -> Path:
 
 def _robot(r: _Reader, file: Path) -> tuple[SerialChain, Path | None, dict, float | None]:
     model = r.text("model", choices=("planar", "puma560", "urdf"))
-    urdf = link_radius = None
+    urdf = link_radius = shapes = None
     if model == "planar":
         n, L = int(r.num("n", ge=1, integer=True)), r.num("L", gt=0)
         with r.building():
@@ -550,7 +594,12 @@ def _robot(r: _Reader, file: Path) -> tuple[SerialChain, Path | None, dict, floa
             robot = from_urdf(urdf, base_link=base_link, tip_link=tip_link)
         if r.has("inertials"):
             urdf = _with_inertials(r, urdf, file)
-    if model != "urdf":  # m: the generated URDF's link cylinders (and the collision capsules, smgym.geometry.links)
+        # the distance rows' link shapes (smgym.geometry.links): the URDF's collisions, capsules holding them, or
+        # capsules of link_radius about the chain's axis (joint origin to joint origin)
+        from .geometry.links import LINK_SHAPES
+
+        shapes = r.text("link_shapes", "collisions", choices=LINK_SHAPES)
+    if model != "urdf" or shapes == "axes":  # m: the generated URDF's link cylinders (and the collision capsules)
         link_radius = r.num("link_radius", None, gt=0)
     robot = _limits(r, robot)
     fixed = r.raw("fixed_joints", {})
@@ -618,7 +667,14 @@ def _goal(r: _Reader, n: int, m: int) -> GoalSpec:
         if np.any(region[0] >= region[1]):
             raise r.err("region_upper", f"must exceed goal.region_lower {region[0].tolist()} in every coordinate, "
                         f"got {region[1].tolist()}")
-    g = GoalSpec(margin, lower, upper, int(tries), region)
+    table = r.raw("margin_for", {})
+    if not isinstance(table, Mapping):
+        raise r.err("margin_for", f"expected a table of row-name prefix = margin, got {table!r}")
+    margin_for = {str(k): r.to_num(f"margin_for.{k}", v) for k, v in table.items()}
+    bad = {k: v for k, v in margin_for.items() if not v >= 0}
+    if bad:
+        raise r.err("margin_for", f"margins must be >= 0, got {bad}")
+    g = GoalSpec(margin, lower, upper, int(tries), region, margin_for)
     r.done()
     return g
 
@@ -681,8 +737,11 @@ def _obstacles(entries, file: Path) -> list:
                 mkind = m.text("kind")
                 params = {k: m.raw(k) for k in spec if k != "kind"}
                 motion = make_motion(mkind, start, **params)
+        collide = r.raw("collide", True)  # false: a keep-out zone, no body for PyBullet's contacts
+        if not isinstance(collide, bool):
+            raise r.err("collide", f"expected true or false, got {collide!r}")
         r.done()
-        out.append(Obstacle(name, shape, motion))
+        out.append(Obstacle(name, shape, motion, collide))
     return out
 
 
@@ -701,7 +760,7 @@ class _Geometry:
             from .geometry.links import for_robot
 
             self._links = for_robot(self.robot, self.urdf, self.table.get("base_link"), self.table.get("tip_link"),
-                                    self.fixed, self.link_radius)
+                                    self.fixed, self.link_radius, self.table.get("link_shapes", "collisions"))
         return self._links
 
 

@@ -177,3 +177,25 @@ def test_joint_ranges_are_the_urdf_limits_less_five_degrees(name):
     np.testing.assert_allclose(jr.mid + jr.half_range, lim.upper - math.radians(5), atol=1e-4)
     np.testing.assert_allclose(jr.mid - jr.half_range, lim.lower + math.radians(5), atol=1e-4)
     assert np.all(jr.K == 0.02)
+
+
+def test_the_keep_out_sphere_against_segments_leaves_no_dip_between_points():
+    """iiwa-track keeps five points of the upper arm and forearm out of its sphere, and the axis between them dips
+    in (measured 6.96 mm); iiwa-track-capsules (Iiwa-Track-v0's) keeps the segments out (the deepest axis point
+    0.49 mm outside), tracking the same path as well (rms 0.11 mm both). Depths from 201 points per segment of the
+    run's trajectory (benchmarks/keepout_segments.py)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "keepout_segments.py"
+    spec = importlib.util.spec_from_file_location("smgym_bench_keepout", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    depth = {}
+    for name in ("iiwa-track", "iiwa-track-capsules"):
+        sc = scenario.load(name)
+        tr = casestudy.run(sc)
+        assert tr.lam[-1] >= sc.reference.lambda_end - 1e-9
+        assert np.sqrt((np.linalg.norm(tr.p - tr.p_ref, axis=1) ** 2).mean()) < 5e-4
+        depth[name] = bench.dip(sc, tr.q)
+    assert depth["iiwa-track"] > 3e-3 and depth["iiwa-track-capsules"] < 0.0, depth

@@ -573,3 +573,33 @@ def test_sphere_pairs_in_closed_form_even_when_concentric(client):
         if np.linalg.norm(x) > 1e-6:  # PyBullet's witnesses, on A and on B
             np.testing.assert_allclose(pa, c[5], atol=1e-9)
             np.testing.assert_allclose(pb_, c[6], atol=1e-9)
+
+
+@pytest.mark.parametrize("name", ["iiwa-shelf", "panda-reach-self"])
+def test_link_capsules_hold_their_collision_meshes(name):
+    """``[robot] link_shapes = "capsules"``: each link's capsule (smgym.geometry.fit) holds every vertex of the
+    convex hull it stands for (to 1e-9 m), is on the same link, and is not loose: its volume is at most 2x the
+    hull's principal-axis box (measured 0.83-1.53x)."""
+    from smgym.geometry.links import as_capsules
+
+    sc = load(name)
+    meshes = from_urdf_collisions(sc.robot, sc.urdf, sc.raw["robot"].get("base_link"),
+                                  sc.raw["robot"].get("tip_link"), held=sc.fixed_joints)
+    caps = for_scenario(sc)
+    assert [c.name for c in caps] == [m.name for m in meshes]
+    assert all(np.array_equal(c.offset, a.offset) for c, a in zip(caps, as_capsules(meshes)))
+    ratios = []
+    for m, c in zip(meshes, caps):
+        assert c.link == m.link and c.shape.kind == "capsule"
+        V = m.shape.vertices @ m.offset[:3, :3].T + m.offset[:3, 3]  # the hull in the link's chain frame
+        L = (V - c.offset[:3, 3]) @ c.offset[:3, :3]  # ... in the capsule's frame
+        z = np.clip(L[:, 2], -0.5 * c.shape.length, 0.5 * c.shape.length)
+        gap = np.sqrt(L[:, 0] ** 2 + L[:, 1] ** 2 + (L[:, 2] - z) ** 2) - c.shape.r
+        assert gap.max() <= 1e-9 and gap.max() > -1e-3  # inside, and touched by the hull
+        X = m.shape.vertices - m.shape.vertices.mean(axis=0)
+        box = np.ptp(X @ np.linalg.eigh(X.T @ X)[1], axis=0).prod()
+        r, h = c.shape.r, c.shape.length
+        ratios.append((np.pi * r * r * h + 4 / 3 * np.pi * r**3) / box)
+    assert max(ratios) <= 2.0, ratios
+    with pytest.raises(ScenarioError, match="link_shapes"):
+        load(name, {"robot.link_shapes": "spheres"})

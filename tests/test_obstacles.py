@@ -24,7 +24,7 @@ def test_the_shelf_scenario_has_named_distance_rows_for_every_link_and_obstacle(
 
 def test_the_broad_phase_never_skips_a_pair_within_its_influence_distance():
     """At random configurations, every row the broad phase calls far has a true distance (python-fcl, every pair
-    queried) of at least the influence distance: the bound is a lower bound."""
+    queried) of at least the influence distance: the bound is a lower bound on a separated pair's distance."""
     sc = scenario.load(SHELF)
     rows = next(g for g in sc.constraints.groups if g.kind == "distance")
     rng = np.random.default_rng(2)
@@ -38,7 +38,9 @@ def test_the_broad_phase_never_skips_a_pair_within_its_influence_distance():
             ob = next(o for o in rows.obstacles if o.name == b)
             d = signed_distance(Body(link.shape, kin.frames[link.link] @ link.offset),
                                 Body(ob.shape, ob.motion.pose(0.0)))[0]
-            assert bound[i] <= d + 1e-9, (a, b, bound[i], d)
+            # separated, the bound is below the distance; overlapping (d < 0, the depth may exceed the bounding
+            # radius), the pair is kept
+            assert bound[i] <= d + 1e-9 if d >= 0 else bound[i] <= 0.0, (a, b, bound[i], d)
             checked += 1
             near += bound[i] < rows.influence[i]
     assert checked == 30 * 42 and 0 < near < checked  # the bound is tight enough to skip some and keep some
@@ -129,3 +131,73 @@ def test_the_moving_obstacle_environment_observes_the_ball_and_reseeds_its_path(
     env.reset(seed=6)
     assert not np.array_equal(first, ball.a)
     env.close()
+
+
+@pytest.mark.parametrize("env_id,name", [("smgym/Iiwa-Track-v0", "iiwa-track-capsules"),
+                                         ("smgym/Panda-Reach-v0", "panda-reach-self")])
+@pytest.mark.parametrize("backend", ["kinematic", "pybullet"])
+def test_the_collision_variants_pass_check_env_with_the_filter(env_id, name, backend):
+    """The keep-out sphere as link segments, and Panda-Reach with self-collision rows: scenario options of the
+    registered ids, with the sliding-mode filter in the loop (its info included in the determinism check)."""
+    env = gym.make(env_id, backend=backend, scenario=name, filter="sliding-mode")
+    check_env(env.unwrapped, skip_render_check=True)
+    env.reset(seed=0)
+    info = env.step(env.action_space.sample())[4]
+    rows = [n for n in env.unwrapped.scenario.constraints.names if "/" in n]
+    assert rows and set(rows) <= set(info["sigma"])
+    if name == "panda-reach-self":
+        assert len(rows) == 36 and all(n.startswith("self/") for n in rows)
+    else:
+        assert rows == ["keepout/link3", "keepout/link4", "keepout/link5"]
+    env.close()
+
+
+def test_based_on_merges_a_scenario_into_its_base():
+    """iiwa-track-capsules is iiwa-track with the outside_sphere rows dropped and a sphere obstacle's distance rows
+    added; everything else (robot, path, supervisor, q0) is the base's."""
+    base, derived = scenario.load("iiwa-track"), scenario.load("iiwa-track-capsules")
+    assert [n for n in base.constraints.names if n.startswith("ball_")] and \
+        not [n for n in derived.constraints.names if n.startswith("ball_")]
+    assert derived.constraints.names[-3:] == ("keepout/link3", "keepout/link4", "keepout/link5")
+    assert np.array_equal(base.q0, derived.q0) and base.supervisor.u_plus == derived.supervisor.u_plus
+    assert [n for n in base.constraints.names if not n.startswith("ball_")] == list(derived.constraints.names[:-3])
+
+
+@pytest.mark.parametrize("text,match", [
+    ('based_on = "nowhere"\n', r"based_on 'nowhere': no nowhere.toml"),
+    ('based_on = "iiwa-track"\ndrop_constraints = ["cube"]\n', r"drop_constraints \['cube'\]"),
+    ('drop_constraints = ["half_space"]\n', r"drop_constraints needs based_on"),
+])
+def test_bad_based_on_is_an_error_naming_it(tmp_path, text, match):
+    import shutil
+
+    folder = tmp_path / "scenarios"
+    folder.mkdir()
+    shutil.copy(scenario.locate("iiwa-track"), folder / "iiwa-track.toml")
+    (folder / "bad.toml").write_text(text)
+    with pytest.raises(scenario.ScenarioError, match=match):
+        scenario.load(folder / "bad.toml")
+
+
+def test_a_keep_out_zone_is_drawn_but_not_a_pybullet_collision_body():
+    """``collide = false`` (iiwa-track-capsules' sphere): a visual body only, so PyBullet never reports a contact
+    with it, while its distance rows are as any obstacle's."""
+    import pybullet as p
+
+    env = gym.make("smgym/Iiwa-Track-v0", backend="pybullet")
+    bodies = env.unwrapped.backend.obstacles
+    (zone,) = bodies.bodies
+    assert not env.unwrapped.scenario.obstacles[0].collide
+    assert p.getCollisionShapeData(zone, -1, physicsClientId=bodies.client) == ()
+    assert p.getVisualShapeData(zone, physicsClientId=bodies.client)
+    env.close()
+
+
+@pytest.mark.parametrize("overrides,match", [
+    ({"goal.margin_for": {"self/": -0.1}}, r"margin_for.*>= 0"),
+    ({"goal.margin_for": 0.1}, r"margin_for: expected a table"),
+    ({"robot.link_shapes": "axes", "robot.link_radius": -1.0}, r"link_radius"),
+])
+def test_bad_goal_margins_and_link_shapes_are_errors_naming_them(overrides, match):
+    with pytest.raises(scenario.ScenarioError, match=match):
+        scenario.load("panda-reach-self", overrides)

@@ -1,7 +1,8 @@
 """Distance rows between collision shapes (Sec. 4.6): a link against an obstacle, or two links (self-collision).
 
-For a pair (a, b) at signed distance d (python-fcl, ``smgym.geometry.signed_distance``; witness points p_a, p_b,
-unit normal n from a to b):
+For a pair (a, b) at signed distance d (witness points p_a, p_b, unit normal n from a to b; in closed form for
+spheres, capsules and boxes, ``smgym.geometry.closest``, through python-fcl for the others,
+``smgym.geometry.signed_distance``):
 
     sigma = (d_safe - s(d)) / scale <= 0                     keep d >= d_safe (sigma in m / scale)
     grad  = -s'(d) n^T (J_b(p_b) - J_a(p_a)) / scale          (n,): the point Jacobians at the witnesses
@@ -18,7 +19,8 @@ so a pair beyond d_i has a constant sigma and a zero gradient, exactly, and its 
 comes in. The broad phase (``Distance.broad_phase``) skips the distance query of a pair whose lower bound (a link
 shape's bounding sphere against the other link's sphere or the obstacle's axis-aligned box) reaches d_i (its d is
 then surely beyond d_i): those rows are reported at the constant, inactive. Obstacle motions translate only (the
-boxes move with their origins).
+boxes move with their origins). The loop over the rows is compiled (``smgym.constraints.distance_kernels``); only the
+pairs it has no closed form for come back to Python, one python-fcl query each.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ import numpy as np
 from .._checks import nonnegative, positive
 from ..robots.chain import KinState, SerialChain
 from .base import Constraint
+from .distance_kernels import BOX, OTHER, ROUND, distance_bounds, distance_rows, saturate, witness_rate
 
 
 class Distance(Constraint):
@@ -46,13 +49,16 @@ class Distance(Constraint):
         scale: sigma's unit (m), default 1.
         names: row names (default "b/a" for an obstacle, "self/a-b" for two links).
         K: approach parameters (s).
+        closed_form: pairs of round shapes (spheres, capsules) and boxes in closed form, compiled
+            (``smgym.geometry.closest``); False sends every pair through python-fcl.
     """
 
     kind = "distance"
     _rows = ("d_safe", "influence", "scale")
 
     def __init__(self, links: Sequence, obstacles: Sequence, pairs: Sequence[tuple[str, str]], *,
-                 d_safe=0.02, influence=0.1, scale=1.0, names: Sequence[str] | None = None, K=None):
+                 d_safe=0.02, influence=0.1, scale=1.0, names: Sequence[str] | None = None, K=None,
+                 closed_form: bool = True):
         shapes = {s.name: s for s in links}
         bodies = {o.name: o for o in obstacles}
         clash = sorted(set(shapes) & set(bodies))
@@ -73,6 +79,7 @@ class Distance(Constraint):
         super().__init__(names, K)
         k = len(pairs)
         self.pairs = pairs
+        self.closed_form = bool(closed_form)
         self.links, self.obstacles = tuple(links), tuple(obstacles)
         self.d_safe = np.broadcast_to(np.asarray(d_safe, dtype=float), (k,)).copy()
         self.influence = np.broadcast_to(np.asarray(influence, dtype=float), (k,)).copy()
@@ -92,7 +99,7 @@ class Distance(Constraint):
                   d_safe=np.concatenate([i.d_safe for i in items]),
                   influence=np.concatenate([i.influence for i in items]),
                   scale=np.concatenate([i.scale for i in items]),
-                  names=[n for i in items for n in i.names])
+                  names=[n for i in items for n in i.names], closed_form=all(i.closed_form for i in items))
         out.K = np.concatenate([i.K for i in items])
         return out
 
@@ -104,78 +111,101 @@ class Distance(Constraint):
             if not 0 <= s.link <= robot.n:
                 raise ValueError(f"distance: link shape {s.name!r} is on link {s.link}; the chain has links "
                                  f"0..{robot.n}")
-        S = len(self.links)
-        self._link_of = np.array([s.link for s in self.links], dtype=int)
+        S, O = len(self.links), len(self.obstacles)  # noqa: E741
+        self._link_of = np.array([s.link for s in self.links], dtype=np.int64)
         self._offsets = np.stack([np.asarray(s.offset, dtype=float) for s in self.links]) if S else np.zeros((0, 4, 4))
         # each link shape's bounding sphere: its centre in the chain frame of its link (S, 4) and radius (S,)
         local = [_bounding_sphere(s.shape) for s in self.links]
         self._centre_local = np.array([o @ np.append(c, 1.0) for o, (c, _) in zip(self._offsets, local)]).reshape(S, 4)
-        self._link_r = np.array([r for _, r in local])
+        self._link_r = np.array([r for _, r in local], dtype=float).reshape(S)
+        # round link shapes (spheres, capsules) as segments (S, 2, 4) in their link's chain frame, radius (S,)
+        self._round = np.array([s.shape.kind in ("sphere", "capsule") for s in self.links], dtype=np.bool_).reshape(S)
+        self._seg = np.array([o @ _segment(s.shape) for o, s in zip(self._offsets, self.links)]).reshape(S, 4, 2)
+        self._seg = np.ascontiguousarray(self._seg.transpose(0, 2, 1))
+        self._seg_r = np.array([getattr(s.shape, "r", 0.0) for s in self.links], dtype=float).reshape(S)
         self._bodies = [Body(s.shape) for s in self.links] + [Body(o.shape) for o in self.obstacles]
         self._motions = [o.motion for o in self.obstacles]
-        # each obstacle's axis-aligned box about its origin (O, 3) x 2 (the motions translate only)
-        start = [o.motion.pose(0.0) for o in self.obstacles]
-        box = [_aabb(o.shape, T) for o, T in zip(self.obstacles, start)]
-        self._box_lo = np.array([lo - T[:3, 3] for (lo, _), T in zip(box, start)]).reshape(-1, 3)
-        self._box_hi = np.array([hi - T[:3, 3] for (_, hi), T in zip(box, start)]).reshape(-1, 3)
-        for body, T in zip(self._bodies[S:], start):
-            body.place(T)
-        self._is_moving = [getattr(o, "moving", True) for o in self.obstacles]
+        # the obstacles: pose (O, 4, 4) (the moving ones' set at each evaluate), velocity and angular velocity
+        # (O, 3), their kind for the compiled narrow phase with its sizes, and the axis-aligned box about the origin
+        # (the motions translate only)
+        self._pose = np.array([o.motion.pose(0.0) for o in self.obstacles], dtype=float).reshape(O, 4, 4)
+        self._vel, self._omega = np.zeros((O, 3)), np.zeros((O, 3))
+        box = [_aabb(o.shape, T) for o, T in zip(self.obstacles, self._pose)]
+        self._box_lo = np.array([lo - T[:3, 3] for (lo, _), T in zip(box, self._pose)]).reshape(O, 3)
+        self._box_hi = np.array([hi - T[:3, 3] for (_, hi), T in zip(box, self._pose)]).reshape(O, 3)
+        kinds = {"sphere": ROUND, "capsule": ROUND, "box": BOX}
+        self._kind = np.array([kinds.get(o.shape.kind, OTHER) for o in self.obstacles], dtype=np.int64).reshape(O)
+        self._oseg = np.array([_segment(o.shape)[:3].T for o in self.obstacles], dtype=float).reshape(O, 2, 3)
+        self._orad = np.array([getattr(o.shape, "r", 0.0) for o in self.obstacles], dtype=float).reshape(O)
+        self._ohalf = np.array([0.5 * np.asarray(o.shape.size) if o.shape.kind == "box" else np.zeros(3)
+                                for o in self.obstacles], dtype=float).reshape(O, 3)
+        for body, T in zip(self._bodies[S:], self._pose):
+            body.place(T.copy())
+        self._is_moving = np.array([getattr(o, "moving", True) for o in self.obstacles], dtype=np.bool_).reshape(O)
         self._moving = [j for j, m in enumerate(self._is_moving) if m]
-        self._origin = np.array([T[:3, 3] for T in start]).reshape(-1, 3)
+        if not self.closed_form:
+            self._round[:] = False
         index = {s.name: i for i, s in enumerate(self.links)}
         index.update({o.name: S + j for j, o in enumerate(self.obstacles)})
-        self._a = np.array([index[a] for a, _ in self.pairs], dtype=int)
-        self._b = np.array([index[b] for _, b in self.pairs], dtype=int)
+        self._a = np.array([index[a] for a, _ in self.pairs], dtype=np.int64)
+        self._b = np.array([index[b] for _, b in self.pairs], dtype=np.int64)
         self._obstacle_of = np.where(self._b < S, -1, self._b - S)  # each row's obstacle, -1 for a link-link row
         m = 0.5 * (self.d_safe + self.influence)
         self._m, self._w = m, self.influence - m
         self._far = (self.d_safe - 0.5 * (m + self.influence)) / self.scale  # sigma beyond the influence distance
+        self._todo = np.zeros(len(self.pairs), dtype=np.int64)
+
+    def _place(self, t: float) -> None:
+        """Put the moving obstacles where they are at ``t`` (s), with their velocities."""
+        for j in self._moving:
+            motion = self._motions[j]
+            self._pose[j] = motion.pose(t)
+            self._vel[j] = motion.origin_velocity(t)
+            self._omega[j] = motion.angular_velocity(t)
 
     def broad_phase(self, kin: KinState, t: float) -> np.ndarray:
         """Lower bounds (k,) m on each row's distance: between the link shapes' bounding spheres, or from a link's
-        sphere to the obstacle's axis-aligned box (a compiled loop, ``smgym.control.kernels.distance_bounds``); a
-        row whose bound reaches its influence distance is surely beyond it."""
-        from ..control.kernels import distance_bounds
-
-        origin = self._origin
-        for j in self._moving:  # the static obstacles' origins stay where bind put them
-            origin[j] = self._motions[j].origin(t)
+        sphere to the obstacle's axis-aligned box (``smgym.constraints.distance_kernels``); a row whose bound
+        reaches its influence distance is surely beyond it."""
+        self._place(t)
         out = np.empty(len(self.pairs))
-        distance_bounds(kin.frames, self._link_of, self._centre_local, self._link_r, origin, self._box_lo,
+        distance_bounds(kin.frames, self._link_of, self._centre_local, self._link_r, self._pose, self._box_lo,
                         self._box_hi, self._a, self._b, self._obstacle_of, out)
         return out
 
     def evaluate(self, kin: KinState, t: float, sigma: np.ndarray, grad: np.ndarray, dsdt: np.ndarray) -> None:
-        from ..control.kernels import witness_rate
+        self._place(t)
+        count = distance_rows(kin.frames, self._link_of, self._centre_local, self._link_r, self._seg, self._seg_r,
+                              self._round, self._pose, self._box_lo, self._box_hi, self._kind, self._oseg,
+                              self._orad, self._ohalf, self._vel, self._omega, self._is_moving, self._a, self._b,
+                              self._obstacle_of, self.d_safe, self._m, self._w, self.influence, self.scale,
+                              self._far, sigma, grad, dsdt, self._todo)
+        if count:
+            self._fcl_rows(kin, t, self._todo[:count], sigma, grad, dsdt)
+
+    def _fcl_rows(self, kin: KinState, t: float, rows: np.ndarray, sigma: np.ndarray, grad: np.ndarray,
+                  dsdt: np.ndarray) -> None:
+        """The rows the compiled narrow phase leaves (a convex mesh or a cylinder in the pair), through python-fcl;
+        they arrive inactive (sigma at its constant, zero gradient)."""
         from ..geometry import normal, signed_distance
 
-        near = np.flatnonzero(self.broad_phase(kin, t) < self.influence)  # the others are surely beyond d_i
-        sigma[:] = self._far
-        grad[:] = 0.0
-        if near.size == 0:
-            return
         S = len(self.links)
         used = np.zeros(len(self._bodies), dtype=bool)
-        used[self._a[near]] = True
-        used[self._b[near]] = True
+        used[self._a[rows]] = True
+        used[self._b[rows]] = True
         links = np.flatnonzero(used[:S])
         for i, T in zip(links, kin.frames[self._link_of[links]] @ self._offsets[links]):
             self._bodies[i].place(T)
         for j in self._moving:
             if used[S + j]:
-                self._bodies[S + j].place(self._motions[j].pose(t))
+                self._bodies[S + j].place(self._pose[j].copy())
         frames = kin.frames
-        for i in near:
+        for i in rows:
             a, b = int(self._a[i]), int(self._b[i])
             A, Bd = self._bodies[a], self._bodies[b]
             d, pa, pb = signed_distance(A, Bd)
-            m, w = self._m[i], self._w[i]
-            if d <= m:  # s(d) and s'(d), see the module docstring
-                s, ds = d, 1.0
-            elif d < self.influence[i]:
-                s, ds = d - (d - m) ** 2 / (2.0 * w), 1.0 - (d - m) / w
-            else:
+            s, ds, active = saturate(d, self._m[i], self._w[i], self.influence[i])
+            if not active:
                 continue
             scale = self.scale[i]
             sigma[i] = (self.d_safe[i] - s) / scale
@@ -187,6 +217,18 @@ class Distance(Constraint):
             elif self._is_moving[b - S]:  # an obstacle: its motion moves the witness p_b (Sec. 4.6)
                 v = self._motions[b - S].point_velocity(t, pb)
                 dsdt[i] = -ds * float(nv @ v) / scale
+
+
+def _segment(shape) -> np.ndarray:
+    """A round shape's segment as homogeneous columns (4, 2) in its frame: a capsule's axis from z = -length/2 to
+    +length/2, a sphere's centre twice; zeros for other shapes (the compiled narrow phase leaves them)."""
+    half = 0.5 * shape.length if shape.kind == "capsule" else 0.0
+    out = np.zeros((4, 2))
+    if shape.kind in ("sphere", "capsule"):
+        out[2] = (-half, half)
+        out[3] = 1.0
+    return out
+
 
 def _bounding_sphere(shape) -> tuple[np.ndarray, float]:
     """A sphere holding ``shape``: centre (3,) in its frame and radius (m); a convex's about its box's middle."""

@@ -1,5 +1,7 @@
 """Small per-joint and per-row loops, compiled by numba: those of a filter that knows the joints' limits, and the
-witness-point rates of the distance rows.
+``njit`` that the other compiled modules use.
+
+(The distance rows' own loops are in ``smgym.constraints.distance_kernels``.)
 
 One control period of such a filter needs a dozen small vector operations (the rate-limited velocity, each row's
 rate and stopping distance, the braking-aware phi); as numpy calls each costs 0.3-1 us of overhead whatever its
@@ -113,47 +115,3 @@ def task_progress(J, qdot, qdot_cmd, default: float) -> float:
         return default
     rho = num / vv
     return 0.0 if rho < 0.0 else (1.0 if rho > 1.0 else rho)
-
-
-@njit(cache=True)
-def witness_rate(frames, link: int, p, n, sign: float, out) -> None:
-    """Add sign * n . (J(p) column k) to ``out`` (n_joints,) for the point ``p`` (3,) rigidly attached to chain link
-    ``link``: column k (k < link) of its Jacobian is z_k x (p - o_k) (eq. 2) with z_k, o_k joint k's axis and origin
-    (``frames`` (n + 1, 4, 4), ``KinState.frames``), so the entry is n . (z_k x (p - o_k)). A distance row's
-    gradient is d d / d q = n^T (J_b(p_b) - J_a(p_a)) (``smgym.constraints.distance``)."""
-    for k in range(link):
-        f = frames[k + 1]
-        rx, ry, rz = p[0] - f[0, 3], p[1] - f[1, 3], p[2] - f[2, 3]
-        zx, zy, zz = f[0, 2], f[1, 2], f[2, 2]
-        out[k] += sign * (n[0] * (zy * rz - zz * ry) + n[1] * (zz * rx - zx * rz) + n[2] * (zx * ry - zy * rx))
-
-
-@njit(cache=True)
-def _transformed(F, c) -> tuple[float, float, float]:
-    """The first three coordinates of F @ c: a (4, 4) transform of a homogeneous point (4,)."""
-    return (F[0, 0] * c[0] + F[0, 1] * c[1] + F[0, 2] * c[2] + F[0, 3] * c[3],
-            F[1, 0] * c[0] + F[1, 1] * c[1] + F[1, 2] * c[2] + F[1, 3] * c[3],
-            F[2, 0] * c[0] + F[2, 1] * c[1] + F[2, 2] * c[2] + F[2, 3] * c[3])
-
-
-@njit(cache=True)
-def distance_bounds(frames, link_of, centre_local, radius, origin, box_lo, box_hi, a, b, obstacle, out) -> None:
-    """Lower bounds (k,) m on the distance rows' distances, written into ``out`` (the broad phase of
-    ``smgym.constraints.distance``). Link shape s is inside the sphere of ``radius[s]`` about frames[link_of[s]] @
-    centre_local[s] ((S, 4), homogeneous); obstacle j inside the box origin[j] + box_lo[j] .. origin[j] + box_hi[j].
-    Row i pairs link shape a[i] with link shape b[i] when obstacle[i] < 0, else with obstacle obstacle[i]."""
-    for i in range(a.shape[0]):
-        s = a[i]
-        x0, x1, x2 = _transformed(frames[link_of[s]], centre_local[s])
-        j = obstacle[i]
-        if j >= 0:  # sphere to box: the distance from the centre to the box, less the radius
-            d2 = 0.0
-            for k, x in ((0, x0), (1, x1), (2, x2)):
-                lo, hi = origin[j, k] + box_lo[j, k], origin[j, k] + box_hi[j, k]
-                g = lo - x if x < lo else (x - hi if x > hi else 0.0)
-                d2 += g * g
-            out[i] = math.sqrt(d2) - radius[s]
-        else:  # sphere to sphere
-            t = b[i]
-            y0, y1, y2 = _transformed(frames[link_of[t]], centre_local[t])
-            out[i] = math.sqrt((x0 - y0) ** 2 + (x1 - y1) ** 2 + (x2 - y2) ** 2) - radius[s] - radius[t]

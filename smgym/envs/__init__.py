@@ -15,7 +15,7 @@ import gymnasium as gym
 ENV_IDS = {
     "smgym/Planar6R-Track-v0": "paper-6r",
     "smgym/Puma560-Track-v0": "paper-puma560",
-    "smgym/Iiwa-Track-v0": "iiwa-track",
+    "smgym/Iiwa-Track-v0": "iiwa-track-capsules",  # the points version: scenario="iiwa-track"
     "smgym/Planar6R-Reach-v0": "planar6r-reach",
     "smgym/Panda-Reach-v0": "panda-reach",
     "smgym/Iiwa-Shelf-v0": "iiwa-shelf",

@@ -53,7 +53,7 @@ class ObstacleBodies:
             col_args = dict(args)
             if args["shapeType"] == p.GEOM_MESH:  # a collision mesh from vertices is their convex hull
                 col_args.pop("indices")
-            col = p.createCollisionShape(**col_args, physicsClientId=self.client)
+            col = p.createCollisionShape(**col_args, physicsClientId=self.client) if o.collide else -1
             vis_args = {("length" if k == "height" else k): v for k, v in args.items()}
             vis = p.createVisualShape(**vis_args, rgbaColor=OBSTACLE_RGBA, physicsClientId=self.client)
             pos, orn = _pose_args(o.motion.pose(0.0))
@@ -71,12 +71,15 @@ class ObstacleBodies:
             p.resetBasePositionAndOrientation(body, pos, orn, physicsClientId=self.client)
 
     def contacts(self, arm: int) -> list[tuple[str, int, float]]:
-        """PyBullet's contact points between the arm body ``arm`` and each obstacle: (obstacle name, arm link index,
+        """PyBullet's contact points between the arm body ``arm`` and each colliding obstacle: (obstacle name, arm link,
         contact distance m (< 0: penetration)), after the last physics step."""
         import pybullet as p
 
         out = []
-        for name, body in zip((o.name for o in self.obstacles), self.bodies):
+        for o, body in zip(self.obstacles, self.bodies):
+            if not o.collide:
+                continue
+            name = o.name
             for c in p.getContactPoints(bodyA=arm, bodyB=body, physicsClientId=self.client):
                 out.append((name, int(c[3]), float(c[8])))
         return out

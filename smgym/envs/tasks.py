@@ -81,6 +81,7 @@ class ReachTask:
         if np.any(self.lower >= self.upper):
             raise ValueError(f"goal box: lower {self.lower.tolist()} must be below upper {self.upper.tolist()}")
         self.margin, self.max_tries, self.region = g.margin, g.max_tries, g.region
+        self._limit = -g.margins(sc.constraints.names)  # sigma_i <= -margin_i at a goal
         self.m = sc.task.m
         self.goal = self.task.position(sc.robot.forward(sc.q0)).copy()
         self.goal_q = sc.q0.copy()
@@ -97,7 +98,7 @@ class ReachTask:
             p = self.task.position(kin)
             if self.region is not None and not (np.all(p >= self.region[0]) and np.all(p <= self.region[1])):
                 continue
-            if self.constraints.evaluate(kin, 0.0).sigma.max(initial=-np.inf) <= -self.margin:
+            if np.all(self.constraints.evaluate(kin, 0.0).sigma <= self._limit):
                 self.goal = p.copy()
                 self.goal_q = q
                 return

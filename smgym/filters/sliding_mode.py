@@ -139,6 +139,7 @@ class SlidingModeFilter(Filter):
             "stops": self.stops,
             "b_sm_norm": math.sqrt(float(b @ b)),
             "b_y_norm": 0.0 if sup.b_y is None else math.sqrt(float(sup.b_y @ sup.b_y)),
-            "u_lower": float(info.u_lower),
+            # None where not computed (the report is off): a NaN would fail Gymnasium's determinism check
+            "u_lower": None if math.isnan(info.u_lower) else float(info.u_lower),
             "law_fallbacks": sup.law_fallbacks + sup.yield_fallbacks,
         }

@@ -11,7 +11,11 @@ Where they come from:
   (box, sphere, cylinder, capsule, and meshes as their convex hulls, ``smgym.geometry.meshes``);
 * ``capsules``: for the generated planar and PUMA arms (``smgym.robots.urdf_export``), one capsule per link
   around the segment that the export draws as a cylinder;
-* ``for_scenario``: whichever of the two a loaded scenario's robot has.
+* ``capsules`` of a given radius about the chain's axis, for a URDF robot too (``link_shapes = "axes"``): a link as
+  its kinematic segment, the characteristic points of Sec. 4.5 made continuous;
+* ``as_capsules``: any of these with each shape replaced by a sphere or capsule holding it
+  (``smgym.geometry.fit``), whose distances have closed forms;
+* ``for_scenario``: whichever a loaded scenario's robot has (``[robot] link_shapes``).
 
 ``self_pairs`` picks the pairs of shapes that a self-collision constraint should watch.
 """
@@ -319,23 +323,44 @@ def from_urdf_collisions(chain: SerialChain, urdf: str | Path, base_link: str | 
     return tuple(out)
 
 
+def as_capsules(shapes: Sequence[LinkShape]) -> tuple[LinkShape, ...]:
+    """Each shape replaced by a sphere or capsule that holds it (``smgym.geometry.fit.round_stand_in``: a mesh's
+    smallest principal-axis capsule), same names and links."""
+    from .fit import round_stand_in
+
+    out = []
+    for s in shapes:
+        shape, frame = round_stand_in(s.shape)
+        out.append(LinkShape(s.name, s.link, shape, s.offset @ frame))
+    return tuple(out)
+
+
 # ---------------------------------------------------------------------------------------------- scenarios
+LINK_SHAPES = ("collisions", "capsules", "axes")
+
+
 def for_robot(chain: SerialChain, urdf: str | Path | None, base_link: str | None = None, tip_link: str | None = None,
-              held: Mapping[str, float] | None = None, radius: float | None = None) -> tuple[LinkShape, ...]:
-    """A URDF robot's collisions (``from_urdf_collisions``), or with ``urdf`` None (a parametric model: planar,
-    puma560) the capsules of its generated URDF's links, of ``radius`` (m; default ``LINK_RADIUS``, the radius of the
-    generated URDF's cylinders)."""
-    if urdf is not None:
-        return from_urdf_collisions(chain, urdf, base_link, tip_link, held=held)
+              held: Mapping[str, float] | None = None, radius: float | None = None,
+              link_shapes: str = "collisions") -> tuple[LinkShape, ...]:
+    """A URDF robot's collisions (``from_urdf_collisions``; with ``link_shapes="capsules"``, ``as_capsules`` of
+    them), or with ``urdf`` None (a parametric model: planar, puma560) or ``link_shapes="axes"`` the capsules of
+    ``radius`` about the chain's links from joint origin to joint origin (``capsules``: a generated URDF's links; m,
+    default ``LINK_RADIUS``, the radius of the generated URDF's cylinders)."""
+    if link_shapes not in LINK_SHAPES:
+        raise ValueError(f"unknown link_shapes {link_shapes!r}; valid are {list(LINK_SHAPES)}")
+    if urdf is not None and link_shapes != "axes":
+        shapes = from_urdf_collisions(chain, urdf, base_link, tip_link, held=held)
+        return as_capsules(shapes) if link_shapes == "capsules" else shapes
     return capsules(chain, LINK_RADIUS if radius is None else radius)
 
 
 def for_scenario(sc: Scenario, radius: float | None = None) -> tuple[LinkShape, ...]:
     """The link shapes of a loaded scenario (``smgym.scenario.load``): ``for_robot`` with its base and tip links,
-    its ``fixed_joints`` held, and ``radius`` (default the scenario's ``[robot] link_radius``)."""
+    its ``fixed_joints`` held, its ``[robot] link_shapes``, and ``radius`` (default the scenario's
+    ``[robot] link_radius``)."""
     spec = sc.raw.get("robot", {})
     return for_robot(sc.robot, sc.urdf, spec.get("base_link"), spec.get("tip_link"), sc.fixed_joints,
-                     sc.link_radius if radius is None else radius)
+                     sc.link_radius if radius is None else radius, spec.get("link_shapes", "collisions"))
 
 
 # ---------------------------------------------------------------------------------------------- self-collision

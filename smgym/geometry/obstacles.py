@@ -12,11 +12,14 @@ from .shapes import Shape
 
 @dataclass(frozen=True)
 class Obstacle:
-    """``shape`` with its frame at ``motion.pose(t)`` (4, 4) in the world; ``name`` names its distance rows."""
+    """``shape`` with its frame at ``motion.pose(t)`` (4, 4) in the world; ``name`` names its distance rows.
+    ``collide`` False makes it a keep-out zone: its rows hold as any other's, but on PyBullet it is drawn only, with
+    no collision body (the arm's meshes may enter it, as long as the rows' link shapes keep out)."""
 
     name: str
     shape: Shape
     motion: ObstacleMotion
+    collide: bool = True
 
     @staticmethod
     def fixed(name: str, shape: Shape, pose: np.ndarray) -> Obstacle:

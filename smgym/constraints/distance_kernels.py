@@ -1,0 +1,151 @@
+"""The distance rows' loops, compiled by numba (``smgym.constraints.distance``): the broad phase, the saturation
+s(d), the witness points' rates, and one loop over the rows that computes sigma, its gradient and its time
+derivative for every pair of round shapes (spheres, capsules) and boxes (``smgym.geometry.closest``), leaving the
+other pairs (convex meshes, cylinders) to python-fcl.
+
+Shapes: link shape s is on chain link ``link_of[s]``; its bounding sphere has centre ``centre_local[s]`` (4,)
+(homogeneous, chain frame of its link) and radius ``bound_r[s]``; a round link shape is the segment ``seg[s, 0]``
+.. ``seg[s, 1]`` ((2, 4), homogeneous) swept by a ball of ``seg_r[s]``. Obstacle j is at ``pose[j]`` (4, 4) with
+its axis-aligned box ``pose[j, :3, 3] + box_lo[j] .. + box_hi[j]`` (translation-only motions); its ``kind[j]`` is
+ROUND (the segment ``oseg[j]`` (2, 3) in its frame, radius ``orad[j]``), BOX (half sizes ``ohalf[j]``) or OTHER;
+its velocity is ``vel[j] + omega[j] x (p - origin)``. Row i pairs link shape ``a[i]`` with link shape ``b[i]``
+(``obstacle[i] < 0``) or with obstacle ``obstacle[i]``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..control.kernels import njit
+from ..geometry.closest import round_box, round_round
+
+ROUND, BOX, OTHER = 0, 1, -1
+
+
+@njit(cache=True)
+def _transformed(F, c) -> tuple[float, float, float]:
+    """The first three coordinates of F @ c: a (4, 4) transform of a homogeneous point (4,)."""
+    return (F[0, 0] * c[0] + F[0, 1] * c[1] + F[0, 2] * c[2] + F[0, 3] * c[3],
+            F[1, 0] * c[0] + F[1, 1] * c[1] + F[1, 2] * c[2] + F[1, 3] * c[3],
+            F[2, 0] * c[0] + F[2, 1] * c[1] + F[2, 2] * c[2] + F[2, 3] * c[3])
+
+
+@njit(cache=True)
+def _bound(i: int, frames, link_of, centre_local, bound_r, pose, box_lo, box_hi, a, b, obstacle) -> float:
+    """A lower bound (m) on row i's distance: link shape a[i]'s bounding sphere against b[i]'s, or against the
+    obstacle's axis-aligned box (the distance from the centre to the box, less the radius)."""
+    s = a[i]
+    x0, x1, x2 = _transformed(frames[link_of[s]], centre_local[s])
+    j = obstacle[i]
+    if j >= 0:
+        d2 = 0.0
+        for k, x in ((0, x0), (1, x1), (2, x2)):
+            lo, hi = pose[j, k, 3] + box_lo[j, k], pose[j, k, 3] + box_hi[j, k]
+            g = lo - x if x < lo else (x - hi if x > hi else 0.0)
+            d2 += g * g
+        return math.sqrt(d2) - bound_r[s]
+    t = b[i]
+    y0, y1, y2 = _transformed(frames[link_of[t]], centre_local[t])
+    return math.sqrt((x0 - y0) ** 2 + (x1 - y1) ** 2 + (x2 - y2) ** 2) - bound_r[s] - bound_r[t]
+
+
+@njit(cache=True)
+def distance_bounds(frames, link_of, centre_local, bound_r, pose, box_lo, box_hi, a, b, obstacle, out) -> None:
+    """Every row's lower bound (``_bound``), written into ``out`` (k,) m: the broad phase."""
+    for i in range(a.shape[0]):
+        out[i] = _bound(i, frames, link_of, centre_local, bound_r, pose, box_lo, box_hi, a, b, obstacle)
+
+
+@njit(cache=True)
+def saturate(d: float, m: float, w: float, influence: float) -> tuple[float, float, bool]:
+    """(s(d), s'(d), active) of ``smgym.constraints.distance``'s saturation: s = d up to m = (d_safe + d_i) / 2, then
+    d - (d - m)^2 / (2 w) with w = d_i - m, and inactive (constant, zero slope) from the influence distance d_i on."""
+    if d <= m:
+        return d, 1.0, True
+    if d < influence:
+        return d - (d - m) ** 2 / (2.0 * w), 1.0 - (d - m) / w, True
+    return 0.0, 0.0, False
+
+
+@njit(cache=True)
+def witness_rate(frames, link: int, p, n, sign: float, out) -> None:
+    """Add sign * n . (J(p) column k) to ``out`` (n_joints,) for the point ``p`` (3,) rigidly attached to chain link
+    ``link``: column k (k < link) of its Jacobian is z_k x (p - o_k) (eq. 2) with z_k, o_k joint k's axis and origin
+    (``frames`` (n + 1, 4, 4), ``KinState.frames``), so the entry is n . (z_k x (p - o_k)). A distance row's
+    gradient is d d / d q = n^T (J_b(p_b) - J_a(p_a)) (``smgym.constraints.distance``)."""
+    for k in range(link):
+        f = frames[k + 1]
+        rx, ry, rz = p[0] - f[0, 3], p[1] - f[1, 3], p[2] - f[2, 3]
+        zx, zy, zz = f[0, 2], f[1, 2], f[2, 2]
+        out[k] += sign * (n[0] * (zy * rz - zz * ry) + n[1] * (zz * rx - zx * rz) + n[2] * (zx * ry - zy * rx))
+
+
+@njit(cache=True)
+def _segment(F, seg):
+    """A link segment's start (3,) and direction (3,) in the world: F @ seg[0], F @ seg[1] - F @ seg[0]."""
+    p = np.empty(3)
+    d = np.empty(3)
+    x0, x1, x2 = _transformed(F, seg[0])
+    y0, y1, y2 = _transformed(F, seg[1])
+    p[0], p[1], p[2] = x0, x1, x2
+    d[0], d[1], d[2] = y0 - x0, y1 - x1, y2 - x2
+    return p, d
+
+
+@njit(cache=True)
+def _obstacle_segment(T, seg):
+    """An obstacle's segment ``seg`` (2, 3) in its frame, placed at ``T`` (4, 4): start (3,), direction (3,)."""
+    p = np.empty(3)
+    d = np.empty(3)
+    for k in range(3):
+        p[k] = T[k, 3] + T[k, 0] * seg[0, 0] + T[k, 1] * seg[0, 1] + T[k, 2] * seg[0, 2]
+        d[k] = T[k, 0] * (seg[1, 0] - seg[0, 0]) + T[k, 1] * (seg[1, 1] - seg[0, 1]) + T[k, 2] * (seg[1, 2] - seg[0, 2])
+    return p, d
+
+
+@njit(cache=True)
+def distance_rows(frames, link_of, centre_local, bound_r, seg, seg_r, round_link, pose, box_lo, box_hi, kind,
+                  oseg, orad, ohalf, vel, omega, moving, a, b, obstacle, d_safe, m, w, influence, scale, far,
+                  sigma, grad, dsdt, todo) -> int:
+    """sigma (k,), grad (k, n) and dsdt (k,) of every distance row (``smgym.constraints.distance``'s formulas), in
+    place. A row beyond the broad phase's bound or its influence distance is inactive: sigma = far, zero gradient.
+    A row whose shapes are not both round or box (``smgym.geometry.closest``) is left at that and its index
+    written to ``todo``, for python-fcl; returns how many."""
+    count = 0
+    for i in range(a.shape[0]):
+        sigma[i] = far[i]
+        dsdt[i] = 0.0
+        for k in range(grad.shape[1]):
+            grad[i, k] = 0.0
+        if _bound(i, frames, link_of, centre_local, bound_r, pose, box_lo, box_hi, a, b, obstacle) >= influence[i]:
+            continue
+        s, j, t = a[i], obstacle[i], b[i]
+        if not round_link[s] or (j >= 0 and kind[j] == OTHER) or (j < 0 and not round_link[t]):
+            todo[count] = i
+            count += 1
+            continue
+        p, dirn = _segment(frames[link_of[s]], seg[s])
+        if j < 0:
+            p2, d2 = _segment(frames[link_of[t]], seg[t])
+            d, pa, pb, n = round_round(p, dirn, seg_r[s], p2, d2, seg_r[t])
+        elif kind[j] == BOX:
+            d, pa, pb, n = round_box(p, dirn, seg_r[s], pose[j], ohalf[j])
+        else:
+            p2, d2 = _obstacle_segment(pose[j], oseg[j])
+            d, pa, pb, n = round_round(p, dirn, seg_r[s], p2, d2, orad[j])
+        sd, ds, active = saturate(d, m[i], w[i], influence[i])
+        if not active:
+            continue
+        sigma[i] = (d_safe[i] - sd) / scale[i]
+        witness_rate(frames, link_of[s], pa, n, ds / scale[i], grad[i])
+        if j < 0:
+            witness_rate(frames, link_of[t], pb, n, -ds / scale[i], grad[i])
+        elif moving[j]:  # the obstacle's motion moves its witness p_b (Sec. 4.6): v + omega x (p_b - origin)
+            rx, ry, rz = pb[0] - pose[j, 0, 3], pb[1] - pose[j, 1, 3], pb[2] - pose[j, 2, 3]
+            v0 = vel[j, 0] + omega[j, 1] * rz - omega[j, 2] * ry
+            v1 = vel[j, 1] + omega[j, 2] * rx - omega[j, 0] * rz
+            v2 = vel[j, 2] + omega[j, 0] * ry - omega[j, 1] * rx
+            dsdt[i] = -ds * (n[0] * v0 + n[1] * v1 + n[2] * v2) / scale[i]
+    return count
