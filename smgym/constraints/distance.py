@@ -104,8 +104,6 @@ class Distance(Constraint):
         return out
 
     def bind(self, robot: SerialChain) -> None:
-        from ..geometry import Body
-
         super().bind(robot)
         for s in self.links:
             if not 0 <= s.link <= robot.n:
@@ -123,7 +121,7 @@ class Distance(Constraint):
         self._seg = np.array([o @ _segment(s.shape) for o, s in zip(self._offsets, self.links)]).reshape(S, 4, 2)
         self._seg = np.ascontiguousarray(self._seg.transpose(0, 2, 1))
         self._seg_r = np.array([getattr(s.shape, "r", 0.0) for s in self.links], dtype=float).reshape(S)
-        self._bodies = [Body(s.shape) for s in self.links] + [Body(o.shape) for o in self.obstacles]
+        self._bodies = None  # python-fcl objects, made when a row first needs them (_fcl_rows)
         self._motions = [o.motion for o in self.obstacles]
         # the obstacles: pose (O, 4, 4) (the moving ones' set at each evaluate), velocity and angular velocity
         # (O, 3), their kind for the compiled narrow phase with its sizes, and the axis-aligned box about the origin
@@ -139,8 +137,6 @@ class Distance(Constraint):
         self._orad = np.array([getattr(o.shape, "r", 0.0) for o in self.obstacles], dtype=float).reshape(O)
         self._ohalf = np.array([0.5 * np.asarray(o.shape.size) if o.shape.kind == "box" else np.zeros(3)
                                 for o in self.obstacles], dtype=float).reshape(O, 3)
-        for body, T in zip(self._bodies[S:], self._pose):
-            body.place(T.copy())
         self._is_moving = np.array([getattr(o, "moving", True) for o in self.obstacles], dtype=np.bool_).reshape(O)
         self._moving = [j for j, m in enumerate(self._is_moving) if m]
         if not self.closed_form:
@@ -187,9 +183,12 @@ class Distance(Constraint):
                   dsdt: np.ndarray) -> None:
         """The rows the compiled narrow phase leaves (a convex mesh or a cylinder in the pair), through python-fcl;
         they arrive inactive (sigma at its constant, zero gradient)."""
-        from ..geometry import normal, signed_distance
+        from ..geometry import Body, normal, signed_distance
 
         S = len(self.links)
+        if self._bodies is None:
+            self._bodies = [Body(s.shape) for s in self.links] + [Body(o.shape, T.copy())
+                                                                  for o, T in zip(self.obstacles, self._pose)]
         used = np.zeros(len(self._bodies), dtype=bool)
         used[self._a[rows]] = True
         used[self._b[rows]] = True
