@@ -931,9 +931,10 @@ def apply_overrides(raw: dict, overrides: Mapping[str, object] | Iterable[str], 
 
 
 def settings(name_or_path: str | os.PathLike) -> list[str]:
-    """The keys a scenario accepts as overrides: its dotted keys and the aliases."""
-    with open(locate(name_or_path), "rb") as fh:
-        return _valid_keys(tomllib.load(fh))
+    """The keys a scenario accepts as overrides: its dotted keys (its base's too, ``based_on``) and the aliases."""
+    file = locate(name_or_path)
+    with open(file, "rb") as fh:
+        return _valid_keys(_based(tomllib.load(fh), file))
 
 
 def _valid_keys(raw: dict) -> list[str]:
