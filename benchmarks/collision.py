@@ -168,7 +168,9 @@ def touching_self(client: int, arm: int, pairs) -> bool:
                for c in p.getClosestPoints(arm, arm, 0.0, linkIndexA=a, linkIndexB=b, physicsClientId=client))
 
 
-def hold_row(label: str, env_id: str, kw: dict, backend: str, source: str, filt: str, periods: int) -> str:
+def hold(env_id: str, kw: dict, backend: str, source: str, filt: str, periods: int) -> dict:
+    """One row of table 3: ``top`` (the largest distance sigma, m), ``ratio`` (its largest ratio to the filter's bound;
+    None unfiltered), and on PyBullet ``obstacle_contacts`` and ``self_contacts`` (agent steps with a contact)."""
     env = gym.make(env_id, backend=backend, **kw)
     base = env.unwrapped
     f = Recording(filter_for(base.scenario, filt, "joint", actuation=base.actuation), base.v_max)
@@ -196,9 +198,15 @@ def hold_row(label: str, env_id: str, kw: dict, backend: str, source: str, filt:
         if terminated or truncated:
             obs, _ = env.reset()
     env.close()
-    shown = "—" if bound is None else f"{ratio:.2f}"
-    contacts = f"{touching} | {selfs}" if bullet else "— | —"
-    return f"| {label} | {backend} | {source} | {filt} | {top:.4f} | {shown} | {contacts} |"
+    return {"top": top, "ratio": None if bound is None else ratio,
+            "obstacle_contacts": touching if bullet else None, "self_contacts": selfs if bullet else None}
+
+
+def hold_row(label: str, env_id: str, kw: dict, backend: str, source: str, filt: str, periods: int) -> str:
+    r = hold(env_id, kw, backend, source, filt, periods)
+    shown = "—" if r["ratio"] is None else f"{r['ratio']:.2f}"
+    contacts = "— | —" if r["self_contacts"] is None else f"{r['obstacle_contacts']} | {r['self_contacts']}"
+    return f"| {label} | {backend} | {source} | {filt} | {r['top']:.4f} | {shown} | {contacts} |"
 
 
 def main() -> None:
