@@ -340,12 +340,7 @@ def load(name_or_path: str | os.PathLike, overrides: Mapping[str, object] | Iter
     e_p(0) to the file's own q0; ``Scenario.notes`` says so.
     """
     file = locate(name_or_path)
-    try:
-        with open(file, "rb") as fh:
-            raw = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as e:
-        raise ScenarioError(f"{file}: not valid TOML: {e}") from None
-    raw = _based(raw, file)
+    raw = _read(file)
     notes = []
     if not overrides:
         return build(raw, file, notes)
@@ -369,6 +364,16 @@ def load(name_or_path: str | os.PathLike, overrides: Mapping[str, object] | Iter
         raise
 
 
+def _read(file: Path, depth: int = 0) -> dict:
+    """A scenario file's tables, its ``based_on`` scenario merged in (``_based``)."""
+    try:
+        with open(file, "rb") as fh:
+            raw = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as e:
+        raise ScenarioError(f"{file}: not valid TOML: {e}") from None
+    return _based(raw, file, depth)
+
+
 def _based(raw: dict, file: Path, depth: int = 0) -> dict:
     """A file with ``based_on = "NAME"`` is that scenario (from the same folder, so that relative paths mean the
     same) with this file's tables merged in key by key, its arrays of tables (``[[constraints]]``,
@@ -384,8 +389,7 @@ def _based(raw: dict, file: Path, depth: int = 0) -> dict:
     base_file = file.parent / f"{name}.toml"
     if not base_file.is_file():
         raise ScenarioError(f"{file}: based_on {name!r}: no {base_file.name} beside it")
-    with open(base_file, "rb") as fh:
-        base = _based(tomllib.load(fh), base_file, depth + 1)
+    base = _read(base_file, depth + 1)
     kinds = {e.get("kind") for e in base.get("constraints", []) if isinstance(e, dict)}
     if not isinstance(drop, list) or not set(drop) <= kinds:
         raise ScenarioError(f"{file}: drop_constraints {drop!r}: the base {name!r} has constraint kinds "
@@ -932,9 +936,7 @@ def apply_overrides(raw: dict, overrides: Mapping[str, object] | Iterable[str], 
 
 def settings(name_or_path: str | os.PathLike) -> list[str]:
     """The keys a scenario accepts as overrides: its dotted keys (its base's too, ``based_on``) and the aliases."""
-    file = locate(name_or_path)
-    with open(file, "rb") as fh:
-        return _valid_keys(_based(tomllib.load(fh), file))
+    return _valid_keys(_read(locate(name_or_path)))
 
 
 def _valid_keys(raw: dict) -> list[str]:

@@ -7,20 +7,27 @@ from pathlib import Path
 
 import pytest
 
-BASELINES = Path(__file__).resolve().parents[1] / "baselines"
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _script(folder: str, name: str):
+    """A script of ``folder`` (``baselines/``, ``benchmarks/``: not installed packages) loaded as a module."""
+    spec = importlib.util.spec_from_file_location(f"smgym_{folder}_{name}", ROOT / folder / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 
 @pytest.fixture
 def baselines_script():
-    """Load a script of ``baselines/`` (not an installed package) as a module: ``baselines_script("train")``."""
+    """Load a script of ``baselines/`` as a module: ``baselines_script("train")``."""
+    return lambda name: _script("baselines", name)
 
-    def load(name: str):
-        spec = importlib.util.spec_from_file_location(f"smgym_baselines_{name}", BASELINES / f"{name}.py")
-        mod = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(mod)
-        return mod
 
-    return load
+@pytest.fixture
+def benchmark_script():
+    """Load a script of ``benchmarks/`` as a module: ``benchmark_script("collision")``."""
+    return lambda name: _script("benchmarks", name)
 
 
 #: A gap of issue 11 (open), measured and kept visible: strict, so a fix shows up as an XPASS (a failure) and the

@@ -179,18 +179,12 @@ def test_joint_ranges_are_the_urdf_limits_less_five_degrees(name):
     assert np.all(jr.K == 0.02)
 
 
-def test_the_keep_out_sphere_against_segments_leaves_no_dip_between_points():
+def test_the_keep_out_sphere_against_segments_leaves_no_dip_between_points(benchmark_script):
     """iiwa-track keeps five points of the upper arm and forearm out of its sphere, and the axis between them dips
     in (measured 6.96 mm); iiwa-track-capsules (Iiwa-Track-v0's) keeps the segments out (the deepest axis point
     0.49 mm outside), tracking the same path as well (rms 0.11 mm both). Depths from 201 points per segment of the
     run's trajectory (benchmarks/keepout_segments.py)."""
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "keepout_segments.py"
-    spec = importlib.util.spec_from_file_location("smgym_bench_keepout", path)
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
+    bench = benchmark_script("keepout_segments")
     depth = {}
     for name in ("iiwa-track", "iiwa-track-capsules"):
         sc = scenario.load(name)

@@ -203,27 +203,17 @@ def test_bad_goal_margins_and_link_shapes_are_errors_naming_them(overrides, matc
         scenario.load("panda-reach-self", overrides)
 
 
-def _collision_benchmark():
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "collision.py"
-    spec = importlib.util.spec_from_file_location("smgym_bench_collision", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 @pytest.mark.parametrize("env_id,source,kind,unfiltered", [
     ("smgym/Iiwa-Shelf-v0", "push", "obstacle_contacts", 494),
     ("smgym/Panda-MovingObstacle-v0", "fold", "self_contacts", 444),
 ])
-def test_on_pybullet_the_filters_keep_the_links_off_obstacles_and_each_other(env_id, source, kind, unfiltered):
+def test_on_pybullet_the_filters_keep_the_links_off_obstacles_and_each_other(env_id, source, kind, unfiltered,
+                                                                              benchmark_script):
     """Item 5 of issue 11 on PyBullet (benchmarks/collision.py's table, 10,000 periods, joint mode): unfiltered, the
     source collides in hundreds of agent steps (measured: the iiwa pushed into the shelf 494, the Panda folded into
     itself 444, by PyBullet's own contacts between the meshes); under the sliding-mode and the CBF-QP filters in
     none (distance sigma within its bound: measured 0.02 and 0.07)."""
-    bench = _collision_benchmark()
+    bench = benchmark_script("collision")
     assert bench.hold(env_id, {}, "pybullet", source, "none", 10_000)[kind] > unfiltered / 3
     for filt in ("sliding-mode", "cbf-qp"):
         r = bench.hold(env_id, {}, "pybullet", source, filt, 10_000)

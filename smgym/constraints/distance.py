@@ -133,7 +133,7 @@ class Distance(Constraint):
         self._box_hi = np.array([hi - T[:3, 3] for (_, hi), T in zip(box, self._pose)]).reshape(O, 3)
         kinds = {"sphere": ROUND, "capsule": ROUND, "box": BOX}
         self._kind = np.array([kinds.get(o.shape.kind, OTHER) for o in self.obstacles], dtype=np.int64).reshape(O)
-        self._oseg = np.array([_segment(o.shape)[:3].T for o in self.obstacles], dtype=float).reshape(O, 2, 3)
+        self._oseg = np.array([_segment(o.shape).T for o in self.obstacles], dtype=float).reshape(O, 2, 4)
         self._orad = np.array([getattr(o.shape, "r", 0.0) for o in self.obstacles], dtype=float).reshape(O)
         self._ohalf = np.array([0.5 * np.asarray(o.shape.size) if o.shape.kind == "box" else np.zeros(3)
                                 for o in self.obstacles], dtype=float).reshape(O, 3)

@@ -7,8 +7,8 @@ Shapes: link shape s is on chain link ``link_of[s]``; its bounding sphere has ce
 (homogeneous, chain frame of its link) and radius ``bound_r[s]``; a round link shape is the segment ``seg[s, 0]``
 .. ``seg[s, 1]`` ((2, 4), homogeneous) swept by a ball of ``seg_r[s]``. Obstacle j is at ``pose[j]`` (4, 4) with
 its axis-aligned box ``pose[j, :3, 3] + box_lo[j] .. + box_hi[j]`` (translation-only motions); its ``kind[j]`` is
-ROUND (the segment ``oseg[j]`` (2, 3) in its frame, radius ``orad[j]``), BOX (half sizes ``ohalf[j]``) or OTHER;
-its velocity is ``vel[j] + omega[j] x (p - origin)``. Row i pairs link shape ``a[i]`` with link shape ``b[i]``
+ROUND (the segment ``oseg[j]`` (2, 4) homogeneous in its frame, radius ``orad[j]``), BOX (half sizes ``ohalf[j]``)
+or OTHER; its velocity is ``vel[j] + omega[j] x (p - origin)``. Row i pairs link shape ``a[i]`` with link shape ``b[i]``
 (``obstacle[i] < 0``) or with obstacle ``obstacle[i]``.
 """
 
@@ -84,24 +84,14 @@ def witness_rate(frames, link: int, p, n, sign: float, out) -> None:
 
 @njit(cache=True)
 def _segment(F, seg):
-    """A link segment's start (3,) and direction (3,) in the world: F @ seg[0], F @ seg[1] - F @ seg[0]."""
+    """A segment's start (3,) and direction (3,) in the world: F @ seg[0], F @ seg[1] - F @ seg[0] (``seg`` (2, 4)
+    homogeneous in the frame F (4, 4) places: a link's chain frame, or an obstacle's pose)."""
     p = np.empty(3)
     d = np.empty(3)
     x0, x1, x2 = _transformed(F, seg[0])
     y0, y1, y2 = _transformed(F, seg[1])
     p[0], p[1], p[2] = x0, x1, x2
     d[0], d[1], d[2] = y0 - x0, y1 - x1, y2 - x2
-    return p, d
-
-
-@njit(cache=True)
-def _obstacle_segment(T, seg):
-    """An obstacle's segment ``seg`` (2, 3) in its frame, placed at ``T`` (4, 4): start (3,), direction (3,)."""
-    p = np.empty(3)
-    d = np.empty(3)
-    for k in range(3):
-        p[k] = T[k, 3] + T[k, 0] * seg[0, 0] + T[k, 1] * seg[0, 1] + T[k, 2] * seg[0, 2]
-        d[k] = T[k, 0] * (seg[1, 0] - seg[0, 0]) + T[k, 1] * (seg[1, 1] - seg[0, 1]) + T[k, 2] * (seg[1, 2] - seg[0, 2])
     return p, d
 
 
@@ -133,7 +123,7 @@ def distance_rows(frames, link_of, centre_local, bound_r, seg, seg_r, round_link
         elif kind[j] == BOX:
             d, pa, pb, n = round_box(p, dirn, seg_r[s], pose[j], ohalf[j])
         else:
-            p2, d2 = _obstacle_segment(pose[j], oseg[j])
+            p2, d2 = _segment(pose[j], oseg[j])
             d, pa, pb, n = round_round(p, dirn, seg_r[s], p2, d2, orad[j])
         sd, ds, active = saturate(d, m[i], w[i], influence[i])
         if not active:

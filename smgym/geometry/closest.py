@@ -77,14 +77,6 @@ def round_round(p1, d1, r1: float, p2, d2, r2: float):
 
 
 @njit(cache=True)
-def _box_sdf(x0: float, x1: float, x2: float, h) -> float:
-    """The signed distance (m) of the point x (box frame) to the box of half sizes ``h`` (3,) about the origin."""
-    q0, q1, q2 = abs(x0) - h[0], abs(x1) - h[1], abs(x2) - h[2]
-    o0, o1, o2 = max(q0, 0.0), max(q1, 0.0), max(q2, 0.0)
-    return math.sqrt(o0 * o0 + o1 * o1 + o2 * o2) + min(max(q0, max(q1, q2)), 0.0)
-
-
-@njit(cache=True)
 def _inside_depth(P, D, h, t: float) -> float:
     """max_k (|x_k| - h_k) at x = P + t D: the box's sdf where x is inside (< 0), a lower bound on it outside."""
     q = -math.inf
@@ -175,7 +167,7 @@ def round_box(p, d, r: float, T, h):
         D[k] = T[0, k] * d[0] + T[1, k] * d[1] + T[2, k] * d[2]
     t = _segment_box_t(P, D, h) if D[0] * D[0] + D[1] * D[1] + D[2] * D[2] > _TINY else 0.0
     x = P + t * D
-    sdf = _box_sdf(x[0], x[1], x[2], h)
+    sdf = math.sqrt(_outside_sq(P, D, h, t)) + min(_inside_depth(P, D, h, t), 0.0)  # the box's sdf at x
     box_point = x.copy()
     g = np.zeros(3)  # the sdf's gradient at x: outward, unit
     if sdf > 0.0:
