@@ -102,8 +102,8 @@ class PyBulletBackend:
 
     One physics step per control period (the physics step is the control period ``dt``), gravity -9.81 m/s^2
     along world z. The scenario's URDF is its file, or one generated from the model's parameters. The scenario's
-    obstacles are fixed collision bodies (``obstacles``, ``smgym.envs.obstacle_bodies``), the moving ones placed at
-    their poses before each step (``t``, s since the reset).
+    obstacles are fixed bodies (``obstacles``, ``smgym.envs.obstacle_bodies``; keep-out zones drawn only), the
+    moving ones placed at their poses before each step (``t``, s since the reset).
     """
 
     name = "pybullet"
