@@ -21,7 +21,6 @@ from pathlib import Path
 import numpy as np
 
 from smgym import casestudy, scenario
-from smgym.control import KinematicSimulator
 
 CASES = ("paper-6r", "paper-puma560")
 LAWS = ("transpose", "pinv", "qp")
@@ -36,41 +35,28 @@ def supervisor_us(name: str, law: str, report_bound: bool) -> float:
 
 
 def whole_step_us(name: str) -> tuple[float, dict[str, float], float]:
-    """Median us of one whole control step, of each stage, and the simulated steps per wall second."""
+    """Mean us of one whole control step of the case study (the environment's loop: kinematics, constraints,
+    resolution, controller, supervisor, Euler, recording), the median us of each stage on the first 2000 states the
+    run visits, and the simulated steps per wall second."""
     sc = scenario.load(name)
-    loop = casestudy.ControlLoop(sc)
-    sim = KinematicSimulator(sc.q0, sc.Ts)
+    tr = casestudy.run(sc)
     clock = time.perf_counter_ns
-    total, lam = [], 0.0
-    while lam < sc.reference.lambda_end and sim.t < sc.t_max:
-        t0 = clock()
-        qdot = loop.step(sim.q, sim.t, lam)
-        sim.step(qdot)
-        lam = sc.controller.advance(lam, loop.supervisor.time_scale, sc.Ts)
-        total.append(clock() - t0)
-    # stages, timed one by one over the first 2000 samples of the same run
     stage: dict[str, list[int]] = {k: [] for k in ("kinematics", "constraints", "resolution", "controller")}
-    sim.reset()
-    loop = casestudy.ControlLoop(sc)
-    lam = 0.0
-    for _ in range(2000):
+    for q, t, lam in zip(tr.q[:2000], tr.t, tr.lam):
         t0 = clock()
-        kin = sc.robot.forward(sim.q)
+        kin = sc.robot.forward(q)
         t1 = clock()
-        ev = sc.constraints.evaluate(kin, sim.t)
+        sc.constraints.evaluate(kin, t)
         t2 = clock()
         res = sc.resolver(sc.task.jacobian(kin))
         t3 = clock()
         p_ref, dp = sc.reference(lam)
-        qcmd = res.pinv @ sc.controller.command(sc.task.position(kin), p_ref, dp)
+        res.pinv @ sc.controller.command(sc.task.position(kin), p_ref, dp)
         t4 = clock()
         for key, dt in zip(stage, (t1 - t0, t2 - t1, t3 - t2, t4 - t3)):
             stage[key].append(dt)
-        qdot = loop.supervisor.step(ev.sigma, ev.grad, ev.dsdt, res.B, qcmd)
-        sim.step(qdot)
-        lam = sc.controller.advance(lam, loop.supervisor.time_scale, sc.Ts)
-    med = float(np.median(total)) / 1000.0
-    return med, {k: float(np.median(v)) / 1000.0 for k, v in stage.items()}, 1e6 / med
+    whole = 1e6 * tr.wall_s / tr.steps
+    return whole, {k: float(np.median(v)) / 1000.0 for k, v in stage.items()}, 1e6 / whole
 
 
 def case_wall_s(name: str) -> tuple[float, int]:
@@ -101,8 +87,9 @@ def main() -> None:
                + " | ".join(f"{stages[k]:.1f}" for k in stages) + f" | {steps} | {wall:.2f} |")
         lines.append(row)
         print(row, flush=True)
-    lines += ["", "All times are medians in microseconds per step except the last column (seconds per case study,",
-              "recording included). Targets: transpose supervisor step <= 20 us, whole 6R step <= 60 us."]
+    lines += ["", "All times are medians in microseconds per step except the whole step (the mean over the case study,",
+              "recording included) and the last column (seconds per case study, recording included). Targets:",
+              "transpose supervisor step <= 20 us, whole 6R step <= 60 us."]
     text = "\n".join(lines) + "\n"
     print(text)
     out = Path(__file__).resolve().parent / "results" / "supervisor_speed.md"

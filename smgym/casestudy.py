@@ -1,6 +1,7 @@
 """Run a scenario in the kinematic framework (Sec. 6): one control step per sample, recorded as a Trace.
 
-robots -> constraints -> resolution -> controller (eq. 53) -> supervisor -> simulator (Assumption 1).
+robots -> constraints -> resolution -> controller (eq. 53) -> supervisor -> Euler (Assumption 1): the environment's
+own loop (``smgym.control.loop``, one period at a time, on the kinematic backend), driven by the paper's controller.
 """
 
 from __future__ import annotations
@@ -11,7 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .control import KinematicSimulator
+from .control.loop import Loop
+from .control.simulator import KinematicBackend
+from .control.tasks import TrackTask
+from .filters import ArmState, Filter, PassThrough, SlidingModeFilter
 from .scenario import Scenario
 
 
@@ -53,42 +57,32 @@ class Trace:
         return self.t.shape[0]
 
 
-class ControlLoop:
-    """One sample of Fig. 3 / Fig. 4: robots -> constraints -> resolution -> controller (eq. 53) -> supervisor.
-
-    ``step(q, t, lam)`` returns the joint velocity to apply; the intermediate results of the sample stay on
-    the object (kin, ev, res, p, p_ref, qdot_cmd) and the supervisor call's wall time in ``sup_ns``.
-    """
-
-    def __init__(self, scenario: Scenario, filter: str = "sliding-mode", law: str | None = None):
-        sc = scenario
-        if sc.reference is None:
-            raise ValueError(f"scenario {sc.name} has no [reference] path (a reach task): the case study loop tracks "
-                             "a reference; run reach tasks as environments")
-        self.robot, self.task, self.constraints = sc.robot, sc.task, sc.constraints
-        self.reference, self.controller, self.resolve = sc.reference, sc.controller, sc.resolver
-        self.supervisor = sc.make_filter(filter, law)
-        self.sup_ns = 0
-
-    def step(self, q: np.ndarray, t: float, lam: float) -> np.ndarray:
-        kin = self.robot.forward(q)
-        p = self.task.position(kin)
-        ev = self.constraints.evaluate(kin, t)
-        res = self.resolve(self.task.jacobian(kin))
-        p_ref, dp = self.reference(lam)
-        qdot_cmd = res.pinv @ self.controller.command(p, p_ref, dp)  # b_c = 0, (ii)
-        t0 = time.perf_counter_ns()
-        qdot = self.supervisor.step(ev.sigma, ev.grad, ev.dsdt, res.B, qdot_cmd)
-        self.sup_ns = time.perf_counter_ns() - t0
-        self.kin, self.ev, self.res, self.p, self.p_ref, self.qdot_cmd = kin, ev, res, p, p_ref, qdot_cmd
-        return qdot
+def _filter(sc: Scenario, name: str, law: str | None) -> Filter:
+    """The case study's filter: the scenario's own supervisor (no guard unless the file sets one; the bound of (37)
+    reported if the file asks), with ``law`` if given; or none."""
+    if name == "none":
+        return PassThrough(sc.robot.n, sc.constraints.size)
+    if name != "sliding-mode":
+        raise ValueError(f"unknown filter {name!r}; valid filters are ['sliding-mode', 'none']")
+    p = sc.supervisor
+    return SlidingModeFilter(sc, law=law or p.law, block_violation=p.block_violation, report_bound=p.report_bound)
 
 
 def run(scenario: Scenario, filter: str = "sliding-mode", law: str | None = None) -> Trace:
-    """Simulate ``scenario`` until the path is finished (lambda >= lambda_end) or t_max; return the trace."""
+    """Simulate ``scenario`` until the path is finished (lambda >= lambda_end) or t_max; return the trace.
+
+    The loop is the environment's (``smgym.control.loop.Loop`` on the kinematic backend, one control period at a
+    time, Assumption 1), driven by eq. (53) with b_c = 0: q_dot_cmd = J^+ (dv/dlambda lambda_dot_max + Kp_max e_p)
+    (ii). The trace
+    records each sample's state and what the supervisor did with it; at the end of the path the last state is
+    given to the supervisor once more, without stepping, so that the trace ends at lambda = lambda_end.
+    """
     sc = scenario
-    loop = ControlLoop(sc, filter, law)
-    sup = loop.supervisor
+    if sc.reference is None:
+        raise ValueError(f"scenario {sc.name} has no [reference] path (a reach task): the case study loop tracks "
+                         "a reference; run reach tasks as environments")
+    filt = _filter(sc, filter, law)
+    sup = getattr(filt, "supervisor", None)
     law_name = law or sc.supervisor.law
     Ts = sc.Ts
     cap = int(math.ceil(sc.t_max / Ts)) + 1
@@ -96,34 +90,50 @@ def run(scenario: Scenario, filter: str = "sliding-mode", law: str | None = None
     rec = {
         "t": np.empty(cap), "q": np.empty((cap, n)), "lam": np.empty(cap), "p": np.empty((cap, m)),
         "p_ref": np.empty((cap, m)), "sigma": np.empty((cap, N)), "phi": np.empty((cap, N)),
-        "active": np.zeros((cap, N), bool), "f_ar": np.empty(cap), "b_norm": np.empty(cap),
-        "u_lower": np.empty(cap), "sv_min": np.empty(cap), "blocked": np.zeros(cap, bool),
+        "active": np.zeros((cap, N), bool), "f_ar": np.ones(cap), "b_norm": np.zeros(cap),
+        "u_lower": np.zeros(cap), "sv_min": np.full(cap, math.inf), "blocked": np.zeros(cap, bool),
         "unsupervised": np.zeros((cap, N), bool), "drive": np.empty((cap, N)), "fallback": np.zeros(cap, bool),
-        "sup_ns": np.empty(cap, dtype=np.int64),
+        "sup_ns": np.zeros(cap, dtype=np.int64),
     }
-    sim = KinematicSimulator(sc.q0, Ts)
-    lam = 0.0
+    lim = sc.robot.limits
+    backend = KinematicBackend(sc.robot.n, Ts, lim.lower, lim.upper)
+    backend.reset(sc.q0)
+    task = TrackTask(sc)
+    loop = Loop(sc.robot, sc.constraints, sc.task, task, backend, filt, lim.velocity, Ts)
+    filt.reset()
+    filt.check_start(loop.reset())
+    point, controller, resolver = sc.task, sc.controller, sc.resolver
     completed = False
     start = time.perf_counter()
     k = 0
     while k < cap:
-        q, t = sim.q, sim.t
-        qdot = loop.step(q, t, lam)
-        info, ev = sup.info, loop.ev
-        rec["sup_ns"][k] = loop.sup_ns
-        rec["t"][k], rec["lam"][k], rec["q"][k], rec["p"][k], rec["p_ref"][k] = t, lam, q, loop.p, loop.p_ref
-        rec["sigma"][k], rec["phi"][k], rec["active"][k] = ev.sigma, info.phi, info.active
-        rec["f_ar"][k], rec["b_norm"][k] = info.f_ar, math.sqrt(float(sup.b_sm @ sup.b_sm))
-        rec["u_lower"][k], rec["sv_min"][k], rec["blocked"][k] = info.u_lower, info.sv_min, info.blocked is not None
-        rec["unsupervised"][k, info.unsupervised] = True
-        rec["drive"][k] = ev.grad @ loop.qdot_cmd
-        rec["fallback"][k] = info.fallback
+        kin, ev = loop.kin, loop.ev
+        p = point.position(kin)
+        p_ref, dv = task.reference()
+        qdot_cmd = resolver(point.jacobian(kin)).pinv @ controller.command(p, p_ref, dv)  # b_c = 0, (ii)
+        rec["t"][k], rec["lam"][k], rec["q"][k], rec["p"][k], rec["p_ref"][k] = k * Ts, task.lam, kin.q, p, p_ref
+        rec["sigma"][k], rec["drive"][k] = ev.sigma, ev.grad @ qdot_cmd
+        done = task.lam >= sc.reference.lambda_end
+        if done:  # the last state, through the supervisor once more (not stepped)
+            q, qd = backend.read()
+            t0 = time.perf_counter_ns()
+            filt(ArmState(q, qd, k * Ts, kin, point.jacobian(kin), ev.sigma, ev.grad, ev.dsdt), qdot_cmd)
+            rec["sup_ns"][k] = time.perf_counter_ns() - t0
+        else:
+            rec["sup_ns"][k] = loop.run(qdot_cmd, 1, cap)[3]
+        if sup is None:  # no filter: phi of eq. (39) with the command, for comparison
+            rec["phi"][k] = ev.sigma + sc.constraints.K * (rec["drive"][k] + ev.dsdt)
+        else:
+            info = sup.info
+            rec["phi"][k], rec["active"][k], rec["f_ar"][k] = info.phi, info.active, info.f_ar
+            rec["b_norm"][k] = math.sqrt(float(sup.b_sm @ sup.b_sm))
+            rec["u_lower"][k], rec["sv_min"][k], rec["blocked"][k] = info.u_lower, info.sv_min, info.blocked is not None
+            rec["unsupervised"][k, info.unsupervised] = True
+            rec["fallback"][k] = info.fallback
         k += 1
-        if lam >= sc.reference.lambda_end:
+        if done:
             completed = True
             break
-        sim.step(qdot)  # Assumption 1, Euler
-        lam = min(sc.controller.advance(lam, sup.time_scale, Ts), sc.reference.lambda_end)
     wall = time.perf_counter() - start
     data = {key: v[:k] for key, v in rec.items()}
     return Trace(sc, filter, law_name if filter != "none" else "none", completed=completed, wall_s=wall, **data)

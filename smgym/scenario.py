@@ -28,7 +28,7 @@ from .control import PATHS, KinematicController
 from .control.paths import Path as RefPath
 from .resolution import Resolver
 from .robots import JointLimits, Point, SerialChain, Task, from_urdf, planar, puma560
-from .supervisor import INITIAL, LAWS, VARIANTS, NoFilter, SlidingModeSupervisor, SupervisorParams, check_filter
+from .supervisor import INITIAL, LAWS, VARIANTS, SupervisorParams, check_filter
 from .supervisor.params import NON_TRANSVERSAL, YIELD_TOL
 
 if sys.version_info >= (3, 11):
@@ -315,17 +315,6 @@ class Scenario:
     @property
     def Ts(self) -> float:
         return self.supervisor.Ts
-
-    def make_filter(self, kind: str = "sliding-mode", law: str | None = None) -> SlidingModeSupervisor | NoFilter:
-        """A fresh supervisor for this scenario ("sliding-mode", optionally with another law, or "none")."""
-        if kind == "none":
-            return NoFilter(self.constraints.K, self.robot.n)
-        if kind != "sliding-mode":
-            raise ValueError(f"unknown filter {kind!r}; valid filters are ['sliding-mode', 'none']")
-        params = self.supervisor
-        if law is not None and law != params.law:
-            params = SupervisorParams(**{**params.__dict__, "law": law})
-        return SlidingModeSupervisor(self.constraints.K, self.robot.n, params, names=self.constraints.names)
 
     def initial_error(self) -> np.ndarray:
         """e_p(0) = p_ref(0) - p(q0) implied by q0 (Sec. 6.1's sign convention)."""

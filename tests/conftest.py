@@ -43,8 +43,6 @@ KNOWN_GAPS = {
     "[smgym/Panda-MovingObstacle-v0-push]": _MOVING_TASK,
     "tests/test_adversarial.py::test_on_pybullet_the_filter_that_knows_the_limits_keeps_its_bound"
     "[smgym/Panda-MovingObstacle-v0-push-task]": _MOVING_TASK,
-    "tests/test_adversarial.py::test_on_pybullet_the_filter_that_knows_the_limits_keeps_its_bound"
-    "[smgym/Panda-MovingObstacle-v0-greedy-task]": _MOVING_TASK,  # ball/panda_link5 at 6.3 bounds
     "tests/test_yielding.py::test_adversaries_in_task_mode_with_yield_keep_the_promise"
     "[smgym/Panda-MovingObstacle-v0-push]": _MOVING_TASK,
 }

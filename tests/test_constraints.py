@@ -535,7 +535,7 @@ def test_kinds_that_only_evaluate_are_evaluated_after_the_compiled_ones():
     class Nothing(Constraint):
         kind = "nothing"
 
-    with pytest.raises(NotImplementedError, match="neither compile nor evaluate"):
+    with pytest.raises(NotImplementedError, match="does not implement evaluate"):
         ConstraintSet(PUMA, [Nothing(["x"], None)]).evaluate(kin)
 
 

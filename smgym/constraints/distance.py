@@ -32,7 +32,16 @@ import numpy as np
 from .._checks import nonnegative, positive
 from ..robots.chain import KinState, SerialChain
 from .base import Constraint
-from .distance_kernels import BOX, OTHER, ROUND, distance_bounds, distance_rows, saturate, witness_rate
+from .distance_kernels import (
+    BOX,
+    OTHER,
+    ROUND,
+    distance_bounds,
+    distance_rows,
+    distance_rows_batch,
+    saturate,
+    witness_rate,
+)
 
 
 class Distance(Constraint):
@@ -54,6 +63,7 @@ class Distance(Constraint):
     """
 
     kind = "distance"
+    batched = True
     _rows = ("d_safe", "influence", "scale")
 
     def __init__(self, links: Sequence, obstacles: Sequence, pairs: Sequence[tuple[str, str]], *,
@@ -150,6 +160,7 @@ class Distance(Constraint):
         self._m, self._w = m, self.influence - m
         self._far = (self.d_safe - 0.5 * (m + self.influence)) / self.scale  # sigma beyond the influence distance
         self._todo = np.zeros(len(self.pairs), dtype=np.int64)
+        self.robot_motions: list | None = None  # per robot of a batch: its moving obstacles' motions (see evaluate)
 
     def _place(self, t: float) -> None:
         """Put the moving obstacles where they are at ``t`` (s), with their velocities."""
@@ -169,20 +180,58 @@ class Distance(Constraint):
                         self._box_hi, self._a, self._b, self._obstacle_of, out)
         return out
 
-    def evaluate(self, kin: KinState, t: float, sigma: np.ndarray, grad: np.ndarray, dsdt: np.ndarray) -> None:
+    def evaluate(self, kin: KinState, t, sigma: np.ndarray, grad: np.ndarray, dsdt: np.ndarray) -> None:
+        if kin.q.ndim == 2:
+            return self._evaluate_batch(kin, t, sigma, grad, dsdt)
         self._place(t)
-        count = distance_rows(kin.frames, self._link_of, self._centre_local, self._link_r, self._seg, self._seg_r,
-                              self._round, self._pose, self._box_lo, self._box_hi, self._kind, self._oseg,
-                              self._orad, self._ohalf, self._vel, self._omega, self._is_moving, self._a, self._b,
-                              self._obstacle_of, self.d_safe, self._m, self._w, self.influence, self.scale,
-                              self._far, sigma, grad, dsdt, self._todo)
+        count = distance_rows(kin.frames, *self._shapes(), self._pose, self._box_lo, self._box_hi, self._kind,
+                              self._oseg, self._orad, self._ohalf, self._vel, self._omega, *self._rows_args(), sigma,
+                              grad, dsdt, self._todo)
         if count:
-            self._fcl_rows(kin, t, self._todo[:count], sigma, grad, dsdt)
+            self._fcl_rows(kin, t, self._todo[:count], sigma, grad, dsdt, self._pose, self._motions)
+
+    def _shapes(self) -> tuple:
+        return self._link_of, self._centre_local, self._link_r, self._seg, self._seg_r, self._round
+
+    def _rows_args(self) -> tuple:
+        return (self._is_moving, self._a, self._b, self._obstacle_of, self.d_safe, self._m, self._w, self.influence,
+                self.scale, self._far)
+
+    def _evaluate_batch(self, kin: KinState, t: np.ndarray, sigma, grad, dsdt) -> None:
+        """B robots (kin with a leading axis, t (B,) s): one compiled loop over them. Their moving obstacles follow
+        ``robot_motions`` (one list per robot, in the order of ``moving_obstacles``), or the shared motions at each
+        robot's time; the pairs python-fcl must answer are asked robot by robot."""
+        B = kin.q.shape[0]
+        pose, vel, omega = self._pose[None], self._vel[None], self._omega[None]
+        motions = None
+        if self._moving:
+            pose, vel, omega = np.repeat(pose, B, 0), np.repeat(vel, B, 0), np.repeat(omega, B, 0)
+            motions = self.robot_motions
+            for r in range(B):
+                own = self._motions if motions is None else _spread(self._motions, self._moving, motions[r])
+                tr = float(t[r])
+                for j in self._moving:
+                    pose[r, j], vel[r, j], omega[r, j] = own[j].pose(tr), own[j].origin_velocity(tr), \
+                        own[j].angular_velocity(tr)
+        todo, count = np.empty((B, len(self.pairs)), dtype=np.int64), np.empty(B, dtype=np.int64)
+        distance_rows_batch(kin.frames, *self._shapes(), pose, self._box_lo, self._box_hi, self._kind, self._oseg,
+                            self._orad, self._ohalf, vel, omega, *self._rows_args(), sigma, grad, dsdt, todo, count)
+        for r in np.flatnonzero(count):
+            one = KinState(kin.q[r], kin.frames[r], kin.points[r], kin.jacobians[r])
+            own = self._motions if motions is None else _spread(self._motions, self._moving, motions[r])
+            self._fcl_rows(one, float(t[r]), todo[r, :count[r]], sigma[r], grad[r], dsdt[r],
+                           pose[0 if pose.shape[0] == 1 else r], own)
+
+    @property
+    def moving_obstacles(self) -> list[str]:
+        """The names of the obstacles that move, in the order ``robot_motions`` lists their motions."""
+        return [self.obstacles[j].name for j in self._moving]
 
     def _fcl_rows(self, kin: KinState, t: float, rows: np.ndarray, sigma: np.ndarray, grad: np.ndarray,
-                  dsdt: np.ndarray) -> None:
+                  dsdt: np.ndarray, pose: np.ndarray, motions: Sequence) -> None:
         """The rows the compiled narrow phase leaves (a convex mesh or a cylinder in the pair), through python-fcl;
-        they arrive inactive (sigma at its constant, zero gradient)."""
+        they arrive inactive (sigma at its constant, zero gradient). ``pose`` (O, 4, 4) and ``motions`` (O,) are
+        the obstacles' at ``t``."""
         from ..geometry import Body, normal, signed_distance
 
         S = len(self.links)
@@ -197,7 +246,7 @@ class Distance(Constraint):
             self._bodies[i].place(T)
         for j in self._moving:
             if used[S + j]:
-                self._bodies[S + j].place(self._pose[j].copy())
+                self._bodies[S + j].place(pose[j].copy())
         frames = kin.frames
         for i in rows:
             a, b = int(self._a[i]), int(self._b[i])
@@ -209,13 +258,21 @@ class Distance(Constraint):
             scale = self.scale[i]
             sigma[i] = (self.d_safe[i] - s) / scale
             nv = normal(d, pa, pb, A, Bd)
-            g = grad[i]  # -s'(d) / scale n^T (J_b(p_b) - J_a(p_a)), the witnesses' Jacobians
-            witness_rate(frames, int(self._link_of[a]), pa, nv, ds / scale, g)
+            # -s'(d) / scale n^T (J_b(p_b) - J_a(p_a)), the witnesses' Jacobians
+            witness_rate(frames, int(self._link_of[a]), pa, nv, ds / scale, grad, int(i))
             if b < S:
-                witness_rate(frames, int(self._link_of[b]), pb, nv, -ds / scale, g)
+                witness_rate(frames, int(self._link_of[b]), pb, nv, -ds / scale, grad, int(i))
             elif self._is_moving[b - S]:  # an obstacle: its motion moves the witness p_b (Sec. 4.6)
-                v = self._motions[b - S].point_velocity(t, pb)
+                v = motions[b - S].point_velocity(t, pb)
                 dsdt[i] = -ds * float(nv @ v) / scale
+
+
+def _spread(motions: Sequence, moving: Sequence[int], own: Sequence) -> list:
+    """``motions`` (one per obstacle) with the moving ones ``moving`` replaced by a robot's own ``own``."""
+    out = list(motions)
+    for j, mo in zip(moving, own):
+        out[j] = mo
+    return out
 
 
 def _segment(shape) -> np.ndarray:

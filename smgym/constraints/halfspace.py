@@ -6,9 +6,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .base import Plan, Step, default_names, rows
+from . import kernels
+from .base import batch_views, default_names, rows
 from .motion import Motion
 from .points import PointConstraint
+
+_STILL = np.zeros((1, 0, 3))
 
 
 class HalfSpace(PointConstraint):
@@ -19,6 +22,7 @@ class HalfSpace(PointConstraint):
     """
 
     kind = "half_space"
+    batched = True
     _rows = ("normal", "offset")
 
     def __init__(
@@ -40,22 +44,8 @@ class HalfSpace(PointConstraint):
         self.normal = nrm / length[:, None]
         self.offset = rows("half-space offset", offset, k) / length
 
-    def compile(self, plan: Plan, span: slice, aux: slice, extra: slice) -> Step | None:
-        # eqs. (60)-(62): sigma = n^T p - offset and grad = n^T J, both affine: a row of L and a row of W
-        r = np.arange(span.start, span.stop)[:, None]
-        cols = plan.point_cols(self._idx)
-        plan.L[r, cols] = self.normal
-        plan.L[r[:, 0], plan.one] = -self.offset
-        plan.W[r, cols] = self.normal
-        plan.uses_points = True
-        if not self.motion.moving:
-            return None
-        plan.moving = True
-        sigma, dsdt, normal, motion = plan.sigma[span], plan.dsdt[span], self.normal, self.motion
-
-        def step(t: float) -> None:  # the plane moves by d(t): sigma -= n^T d(t), d sigma / dt = -n^T v(t)
-            d, v = motion.at(t)
-            np.subtract(sigma, (normal * d).sum(axis=1), out=sigma)
-            dsdt[:] = -(normal * v).sum(axis=1)
-
-        return step
+    def evaluate(self, kin, t, sigma, grad, dsdt) -> None:
+        points, jac, _, t, sigma, grad, dsdt = batch_views(kin, t, sigma, grad, dsdt)
+        disp, vel = self.motion.at(t) if self.motion.moving else (_STILL, _STILL)
+        kernels.half_space(points, jac, self._idx, self.normal, self.offset, disp, vel, self.motion.moving, sigma,
+                           grad, dsdt)  # eqs. (60)-(62)

@@ -8,7 +8,8 @@ import numpy as np
 
 from .._checks import positive
 from ..robots.chain import SerialChain
-from .base import Constraint, Plan, Step, default_names, rows
+from . import kernels
+from .base import Constraint, batch_views, default_names, rows
 
 
 class JointRange(Constraint):
@@ -19,6 +20,7 @@ class JointRange(Constraint):
     """
 
     kind = "joint_range"
+    batched = True
     _rows = ("mid", "half_range")
 
     def __init__(
@@ -58,29 +60,9 @@ class JointRange(Constraint):
 
     def bind(self, robot: SerialChain) -> None:
         super().bind(robot)
-        self._cols = np.array([robot.joint_index(j) for j in self.joints], dtype=int)
+        self._cols = np.array([robot.joint_index(j) for j in self.joints], dtype=np.int64)
+        self._inv = 1.0 / self.half_range
 
-    def layout(self) -> tuple[int, int]:
-        return 0, len(self)  # row i of U: 1 / half_range at joint i's column
-
-    def compile(self, plan: Plan, span: slice, aux: slice, extra: slice) -> Step | None:
-        k = len(self)
-        r = np.arange(span.start, span.stop)
-        plan.L[r, plan.q_col(self._cols)] = 1.0  # y = q_j - mid, exactly
-        plan.L[r, plan.one] = -self.mid
-        u = np.arange(extra.start, extra.stop)
-        inv = 1.0 / self.half_range
-        plan.JU[u, self._cols] = inv
-        plan.uses_q = True
-        e = plan.sigma[span]
-        one = np.ones(k)
-        W_flat = plan.W_flat
-        w_at = r * plan.W.shape[1] + u  # W[row i, U row i]: sign(q_j - mid), so grad = sign(e) / h at column j
-
-        def step(t: float) -> None:
-            W_flat[w_at] = np.sign(e)
-            np.abs(e, out=e)
-            np.multiply(e, inv, out=e)
-            np.subtract(e, one, out=e)  # eqs. (57), (58), (63): |q_j - mid| / h - 1
-
-        return step
+    def evaluate(self, kin, t, sigma, grad, dsdt) -> None:
+        _, _, q, _, sigma, grad, dsdt = batch_views(kin, t, sigma, grad, dsdt)
+        kernels.joint(q, self._cols, self.mid, self._inv, sigma, grad, dsdt)  # eqs. (57), (58), (63)

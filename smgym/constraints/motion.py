@@ -29,11 +29,12 @@ class Motion:
         self.phase = rows("motion phase", phase, count)
         self.moving = bool(np.any(self.velocity) or np.any(self.amplitude * self.omega[:, None]))
 
-    def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """Displacement (k, 3) m and velocity (k, 3) m/s at time ``t`` (s)."""
+    def at(self, t) -> tuple[np.ndarray, np.ndarray]:
+        """Displacement (k, 3) m and velocity (k, 3) m/s at time ``t`` (s); for B times ``t`` (B,), (B, k, 3) each."""
+        t = np.asarray(t, dtype=float)[..., None]
         arg = self.omega * t + self.phase
-        d = self.velocity * t + self.amplitude * (np.sin(arg) - np.sin(self.phase))[:, None]
-        v = self.velocity + self.amplitude * (self.omega * np.cos(arg))[:, None]
+        d = self.velocity * t[..., None] + self.amplitude * (np.sin(arg) - np.sin(self.phase))[..., None]
+        v = self.velocity + self.amplitude * (self.omega * np.cos(arg))[..., None]
         return d, v
 
     @staticmethod

@@ -20,7 +20,7 @@ class PointConstraint(Constraint):
         self.motion = motion if motion is not None else Motion.static(len(self.points))
         if self.motion.velocity.shape[0] != len(self.points):
             raise ValueError(f"motion has {self.motion.velocity.shape[0]} rows for {len(self.points)} points")
-        self._idx = np.zeros(0, dtype=int)
+        self._idx = np.zeros(0, dtype=np.int64)
 
     @classmethod
     def concat(cls, items: Sequence[PointConstraint]) -> PointConstraint:
@@ -31,4 +31,4 @@ class PointConstraint(Constraint):
 
     def bind(self, robot: SerialChain) -> None:
         super().bind(robot)
-        self._idx = np.array([robot.point_index(p) for p in self.points], dtype=int)
+        self._idx = np.array([robot.point_index(p) for p in self.points], dtype=np.int64)

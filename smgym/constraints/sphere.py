@@ -9,11 +9,12 @@ from collections.abc import Sequence
 import numpy as np
 
 from .._checks import positive
-from .base import Plan, Step, default_names, rows
+from . import kernels
+from .base import batch_views, default_names, rows
 from .motion import Motion
 from .points import PointConstraint
 
-_TINY = 1e-12
+_STILL = np.zeros((1, 0, 3))
 
 
 class Sphere(PointConstraint):
@@ -25,6 +26,7 @@ class Sphere(PointConstraint):
     """
 
     kind = "sphere"
+    batched = True
     _rows = ("center", "radius", "sign", "axis")
 
     def __init__(
@@ -59,53 +61,16 @@ class Sphere(PointConstraint):
                 raise ValueError(f"{label} axis must be non-zero, got {axis!r}")
             self.axis = a / length[:, None]
 
-    def layout(self) -> tuple[int, int]:
-        return 3 * len(self), 0  # the offsets d, (k, 3)
+    def bind(self, robot) -> None:
+        super().bind(robot)
+        self._proj = np.eye(3) - self.axis[:, :, None] * self.axis[:, None, :]  # (k, 3, 3) onto a circle's plane
+        self._inv = self.sign / self.radius
 
-    def compile(self, plan: Plan, span: slice, aux: slice, extra: slice) -> Step | None:
-        k = len(self)
-        # d = P_r (p - c_r) in auxiliary rows of y, P_r = I - a a^T projecting onto a circle's plane (I for a sphere)
-        proj = np.eye(3) - self.axis[:, :, None] * self.axis[:, None, :]  # (k, 3, 3), symmetric
-        r = np.arange(aux.start, aux.stop).reshape(k, 3)
-        plan.L[r[:, :, None], plan.point_cols(self._idx)[:, None, :]] = proj
-        plan.L[r, plan.one] = -np.einsum("kij,kj->ki", proj, self.center)
-        plan.uses_points = True
-        d = plan.y[aux]  # (3 k,): d_1, d_2, ...
-        d3 = d.reshape(k, 3)
-        sigma, dsdt = plan.sigma[span], plan.dsdt[span]
-        square = np.empty(3 * k)
-        norm = np.empty(3 * k)  # |d_r| repeated over row r's three coordinates, then s / (R |d_r|)
-        norm_r = norm[::3]
-        sums = np.kron(np.eye(k), np.ones((3, 3)))  # sums each row's three squares, in every coordinate
-        inv = self.sign / self.radius
-        inv3 = np.repeat(inv, 3)
-        sign = self.sign
-        tiny = np.full(3 * k, _TINY)
-        W_flat = plan.W_flat
-        # the gradient row s/(R |d|) d^T J (d^T P_r = d^T as P_r is a symmetric projector): its weights go to
-        # the point's three columns of W
-        w_at = (np.arange(span.start, span.stop)[:, None] * plan.W.shape[1] + plan.point_cols(self._idx)).ravel()
-        motion = self.motion if self.motion.moving else None
-        plan.moving |= motion is not None
-
-        def step(t: float) -> None:
-            if motion is not None:  # the centre moves by disp(t) (Sec. 4.6)
-                disp, vel = motion.at(t)
-                np.subtract(d3, np.einsum("kij,kj->ki", proj, disp), out=d3)
-            np.square(d, out=square)
-            np.dot(sums, square, out=norm)
-            np.sqrt(norm, out=norm)
-            np.multiply(inv, norm_r, out=sigma)
-            np.subtract(sigma, sign, out=sigma)  # eqs. (55), (56): s (|d| / R - 1)
-            # at the centre the gradient is undefined (and far from the boundary): use |d| >= tiny
-            np.maximum(norm, tiny, out=norm)
-            np.divide(inv3, norm, out=norm)
-            np.multiply(d, norm, out=d)
-            W_flat[w_at] = d
-            if motion is not None:
-                dsdt[:] = -(d3 * vel).sum(axis=1)
-
-        return step
+    def evaluate(self, kin, t, sigma, grad, dsdt) -> None:
+        points, jac, _, t, sigma, grad, dsdt = batch_views(kin, t, sigma, grad, dsdt)
+        disp, vel = self.motion.at(t) if self.motion.moving else (_STILL, _STILL)
+        kernels.sphere(points, jac, self._idx, self.center, self._proj, self._inv, self.sign, disp, vel,
+                       self.motion.moving, sigma, grad, dsdt)  # eqs. (55), (56)
 
 
 def inside_sphere(points, center, radius, **kw) -> Sphere:

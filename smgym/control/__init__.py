@@ -1,7 +1,7 @@
-"""Kinematic controller (eq. 53), reference paths (eqs. 59, 64) and the kinematic-framework simulator."""
+"""Kinematic controller (eq. 53), reference paths (eqs. 59, 64) and the kinematic framework's Euler step."""
 
 from .controller import KinematicController
 from .paths import PATHS, FigureEight, ModifiedHelix, Path
-from .simulator import KinematicSimulator
+from .simulator import euler
 
-__all__ = ["PATHS", "FigureEight", "KinematicController", "KinematicSimulator", "ModifiedHelix", "Path"]
+__all__ = ["PATHS", "FigureEight", "KinematicController", "ModifiedHelix", "Path", "euler"]

@@ -12,6 +12,12 @@ import numpy as np
 from .._checks import positive
 
 
+def task_velocity(p: np.ndarray, p_ref: np.ndarray, v_ref: np.ndarray, Kp: float) -> np.ndarray:
+    """eq. (53): p_dot_d = v_ref + K_p (p_ref - p) (m,) m/s, from the task position p, the reference p_ref (m,) m and
+    its velocity v_ref (m,) m/s (any leading axes)."""
+    return v_ref + Kp * (p_ref - p)
+
+
 class KinematicController:
     """eq. (53) with gains K_p_max (1/s) and motion rate lambda_dot_max (rad/s)."""
 
@@ -24,7 +30,7 @@ class KinematicController:
 
         e_p = p_ref - p, as in Sec. 6.1.
         """
-        return dp_dlambda * self.lambda_dot_max + self.Kp_max * (p_ref - p)
+        return task_velocity(p, p_ref, dp_dlambda * self.lambda_dot_max, self.Kp_max)
 
     def advance(self, lam: float, f_ar: float, Ts: float) -> float:
         """lambda after one sample of Ts (s) at lambda_dot = f_AR lambda_dot_max."""

@@ -17,10 +17,12 @@ from __future__ import annotations
 import math
 
 try:
-    from numba import njit
+    from numba import njit, prange
 except ImportError:  # pragma: no cover - numba is a declared dependency; the core still runs without it
     def njit(*args, **kwargs):
         return args[0] if args and callable(args[0]) else (lambda f: f)
+
+    prange = range
 
 INSIDE = 1.0 - 1e-12  # a scaled change stays this far inside the box, so rounding never takes it past
 

@@ -22,8 +22,8 @@ class Path:
     params: dict[str, int] = {}
     positive: tuple[str, ...] = ("lambda_end",)
 
-    def __call__(self, lam: float) -> tuple[np.ndarray, np.ndarray]:
-        """p_ref (m,) and dv/dlambda (m,) at ``lam``."""
+    def __call__(self, lam) -> tuple[np.ndarray, np.ndarray]:
+        """p_ref (m,) and dv/dlambda (m,) at ``lam``; for B values ``lam`` (B,), (B, m) each."""
         raise NotImplementedError
 
 
@@ -42,12 +42,12 @@ class FigureEight(Path):
         self.radius = positive("figure-eight radius", radius)
         self.lambda_end = positive("lambda_end", lambda_end)
 
-    def __call__(self, lam: float) -> tuple[np.ndarray, np.ndarray]:
+    def __call__(self, lam) -> tuple[np.ndarray, np.ndarray]:
         R = self.radius
-        s, c = math.sin(lam), math.cos(lam)
-        s2, c2 = math.sin(2 * lam), math.cos(2 * lam)
-        p = np.array([self.center[0] + R * s, self.center[1] + 0.5 * R * s2])
-        dp = np.array([R * c, R * c2])
+        s, c = np.sin(lam), np.cos(lam)
+        s2, c2 = np.sin(2 * lam), np.cos(2 * lam)
+        p = np.stack([self.center[0] + R * s, self.center[1] + 0.5 * R * s2], axis=-1)
+        dp = np.stack([R * c, R * c2], axis=-1)
         return p, dp
 
 
@@ -67,12 +67,12 @@ class ModifiedHelix(Path):
         self.descent = float(descent)
         self.lambda_end = positive("lambda_end", lambda_end)
 
-    def __call__(self, lam: float) -> tuple[np.ndarray, np.ndarray]:
+    def __call__(self, lam) -> tuple[np.ndarray, np.ndarray]:
         r = self.radius
-        s, c = math.sin(lam), math.cos(lam)
+        s, c = np.sin(lam), np.cos(lam)
         x0, y0, z0 = self.origin
-        p = np.array([x0 + r * (c - s * s - 1.0), y0 + r * s, z0 - self.descent * lam])
-        dp = np.array([r * (-s - 2.0 * s * c), r * c, -self.descent])
+        p = np.stack([x0 + r * (c - s * s - 1.0), y0 + r * s, z0 - self.descent * lam], axis=-1)
+        dp = np.stack([r * (-s - 2.0 * s * c), r * c, np.full(np.shape(lam), -self.descent)], axis=-1)
         return p, dp
 
 
@@ -100,11 +100,12 @@ class TiltedFigureEight(Path):
                              "non-zero and not parallel (they span the path's plane)")
         self.lambda_end = positive("lambda_end", lambda_end)
 
-    def __call__(self, lam: float) -> tuple[np.ndarray, np.ndarray]:
-        s, c = math.sin(lam), math.cos(lam)
-        s2, c2 = math.sin(2 * lam), math.cos(2 * lam)
-        p = self.center + s * self.axis1 + (0.5 * s2) * self.axis2
-        dp = c * self.axis1 + c2 * self.axis2
+    def __call__(self, lam) -> tuple[np.ndarray, np.ndarray]:
+        s, c = np.sin(lam), np.cos(lam)
+        s2, c2 = np.sin(2 * lam), np.cos(2 * lam)
+        outer = np.multiply.outer
+        p = self.center + outer(s, self.axis1) + outer(0.5 * s2, self.axis2)
+        dp = outer(c, self.axis1) + outer(c2, self.axis2)
         return p, dp
 
 

@@ -2,7 +2,8 @@
 
 ``import smgym`` registers them, so ``gym.make("smgym/Iiwa-Track-v0")`` works after it, and
 ``gym.make("smgym:smgym/Iiwa-Track-v0")`` works without it. Every id takes ``backend=`` and scenario
-overrides as keyword arguments (see ``ArmEnv``).
+overrides as keyword arguments (see ``ArmEnv``). ``gym.make_vec(id, num_envs=N)`` steps N arms as arrays on the
+kinematic backend (``ArmVectorEnv``; on PyBullet, Gymnasium's ``AsyncVectorEnv``).
 """
 
 from __future__ import annotations
@@ -27,7 +28,8 @@ def register() -> None:
     """Register every id with Gymnasium (idempotent)."""
     for env_id, scenario in ENV_IDS.items():
         if env_id not in gym.registry:
-            gym.register(env_id, entry_point="smgym.envs.arm_env:ArmEnv", kwargs={"scenario": scenario})
+            gym.register(env_id, entry_point="smgym.envs.arm_env:ArmEnv",
+                         vector_entry_point="smgym.envs.vector_env:make_vector", kwargs={"scenario": scenario})
 
 
 def make(env_id: str, **kwargs: Any) -> gym.Env:

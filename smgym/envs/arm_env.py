@@ -29,8 +29,9 @@ Truncation: the scenario's time limit t_max (s).
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import math
-import time
 import warnings
 from typing import Any
 
@@ -39,10 +40,11 @@ import numpy as np
 
 from .. import scenario as scenario_mod
 from ..control.actuation import ACTUATION, RateLimiter
-from ..filters import ArmState, Filter, make_filter
+from ..control.loop import Loop, violation
+from ..control.tasks import make_task
+from ..filters import Filter, make_filter
 from .backends import BACKENDS, KinematicBackend, PyBulletBackend
 from .faults import FAULT_KWARGS, Faults, FaultSpec
-from .tasks import make_task
 
 SIGMA_BOUND = 10.0
 OBSTACLE_SPEED_BOUND = 10.0  # m/s, the observation bound of a moving obstacle's velocity
@@ -50,17 +52,27 @@ _ENV_KWARGS = ("scenario", "backend", "render_mode", "filter", "frame_skip", "co
                "report_timing", "actuation", *FAULT_KWARGS)
 
 
-def _fill(st: ArmState, q, qdot, t: float, kin, J, ev) -> ArmState:
-    """``st`` (reused every period) holding this period's state."""
-    st.q, st.qdot, st.t, st.kin, st.J, st.sigma, st.grad, st.dsdt = q, qdot, t, kin, J, ev.sigma, ev.grad, ev.dsdt
-    return st
+def observe(o: np.ndarray, layout: dict, wrap: np.ndarray, lo: np.ndarray, hi: np.ndarray, q, qdot, position, target,
+            target_vel, sigma, moving=None) -> np.ndarray:
+    """The observation (obs_dim,) float32 (see the module docstring), or (B, obs_dim) for B robots (every part with
+    the same leading axis), written into ``o`` and clipped into [lo, hi]: joints without limits (``wrap``) wrapped to
+    [-pi, pi]; ``moving`` the moving obstacles' (positions, velocities), 3 per obstacle, or None."""
+    o[..., layout["q"]] = np.where(wrap, np.remainder(q + math.pi, 2 * math.pi) - math.pi, q)
+    o[..., layout["qdot"]] = qdot
+    o[..., layout["position"]] = position
+    o[..., layout["target"]] = target
+    o[..., layout["target_vel"]] = target_vel
+    o[..., layout["sigma"]] = sigma
+    if moving is not None:
+        o[..., layout["obstacle_position"]], o[..., layout["obstacle_velocity"]] = moving
+    return np.clip(o, lo, hi).astype(np.float32)
 
 
 class ArmEnv(gym.Env):
     """A scenario from ``envs/`` as a Gymnasium environment (see the module docstring for the spaces).
 
     Args:
-        scenario: a scenario name or path (``smgym list``).
+        scenario: a scenario name or path (``smgym list``), or a loaded ``smgym.scenario.Scenario``.
         backend: "pybullet" (default) or "kinematic".
         render_mode: None, "rgb_array" (TinyRenderer, headless) or "human" (PyBullet GUI).
         filter: "none" (default), "sliding-mode", or a ``smgym.filters.Filter``; see ``set_filter``.
@@ -96,7 +108,16 @@ class ArmEnv(gym.Env):
         if control_dt is not None:
             overrides["control_dt"] = control_dt
         try:
-            sc = scenario_mod.load(scenario, overrides)
+            if isinstance(scenario, scenario_mod.Scenario):  # loaded already (the case studies pass theirs)
+                sc = scenario
+                if frame_skip is not None:  # (a copy: the caller's scenario is left as it is)
+                    sc = copy.copy(sc)
+                    sc.env = dataclasses.replace(sc.env, frame_skip=overrides.pop("frame_skip"))
+                if overrides:
+                    raise ValueError(f"scenario overrides {sorted(overrides)} need a scenario name or path, not a "
+                                     "loaded Scenario")
+            else:
+                sc = scenario_mod.load(scenario, overrides)
         except scenario_mod.UnknownSetting as e:
             valid = scenario_mod.settings(scenario)
             raise TypeError(f"unknown keyword argument {e.key!r}; valid keyword arguments are the environment's "
@@ -145,14 +166,8 @@ class ArmEnv(gym.Env):
         self._renderer = None
         self.render_size = (int(width), int(height))  # (width, height) of rgb_array renders, pixels
         self._action = np.zeros(n)
-        self._applied = np.empty(n)
-        self._rated = np.empty(n)
-        self._peak = np.empty(N)
-        self.last_qdot = np.zeros(n)
-        self._neg_vmax = -self.v_max
-        self._state = ArmState(None, None, 0.0, None, None, None, None, None)
-        self._step = 0
-        self._kin = self._ev = None
+        self._loop = Loop(self.robot, self.constraints, self.point, self.task, self.backend, self.filter, self.v_max,
+                          self.dt, limiter=self._limiter, faults=self._faults)
         self._filter_owner = None
         if self.render_mode is not None:
             try:
@@ -165,9 +180,9 @@ class ArmEnv(gym.Env):
     def _build_observation_space(self) -> None:
         N = self.N
         lim = self.robot.limits
-        self._wrap = ~(np.isfinite(lim.lower) & np.isfinite(lim.upper))
-        q_lo = np.where(self._wrap, -math.pi, lim.lower - 0.5)
-        q_hi = np.where(self._wrap, math.pi, lim.upper + 0.5)
+        self.wrapped_joints = ~(np.isfinite(lim.lower) & np.isfinite(lim.upper))  # observed wrapped to [-pi, pi]
+        q_lo = np.where(self.wrapped_joints, -math.pi, lim.lower - 0.5)
+        q_hi = np.where(self.wrapped_joints, math.pi, lim.upper + 0.5)
         base = self.robot.base[:3, 3]
         reach = float(np.linalg.norm(self.robot.fixed[:, :3, 3], axis=1).sum() + np.linalg.norm(self.robot.tool[:3, 3]))
         axes = list(self.point.axes)
@@ -176,10 +191,11 @@ class ArmEnv(gym.Env):
         parts = [("q", q_lo, q_hi), ("qdot", -2 * self.v_max, 2 * self.v_max), ("position", p_lo, p_hi),
                  ("target", p_lo, p_hi), ("target_vel", -v, v),
                  ("sigma", np.full(N, -SIGMA_BOUND), np.full(N, SIGMA_BOUND))]
-        self._moving = [o.motion for o in self.scenario.obstacles if o.moving]
-        if self._moving:  # the moving obstacles' positions and velocities (m, m/s), 3 per obstacle
-            k = 3 * len(self._moving)
-            far = np.tile(base, len(self._moving))
+        #: the moving obstacles' motions (``smgym.geometry.motion``), reseeded at every reset
+        self.obstacle_motions = [o.motion for o in self.scenario.obstacles if o.moving]
+        if self.obstacle_motions:  # the moving obstacles' positions and velocities (m, m/s), 3 per obstacle
+            k = 3 * len(self.obstacle_motions)
+            far = np.tile(base, len(self.obstacle_motions))
             parts += [("obstacle_position", far - reach - 2.0, far + reach + 2.0),
                       ("obstacle_velocity", np.full(k, -OBSTACLE_SPEED_BOUND), np.full(k, OBSTACLE_SPEED_BOUND))]
         self.observation_layout: dict[str, slice] = {}
@@ -194,37 +210,36 @@ class ArmEnv(gym.Env):
 
     def _observation(self) -> np.ndarray:
         q, qdot = self.backend.read()
-        L = self.observation_layout
-        o = self._obs
-        o[L["q"]] = np.where(self._wrap, np.remainder(q + math.pi, 2 * math.pi) - math.pi, q)
-        o[L["qdot"]] = qdot
-        o[L["position"]] = self.point.position(self._kin)
         target, target_vel = self.task.target()
-        o[L["target"]] = target
-        o[L["target_vel"]] = target_vel
-        o[L["sigma"]] = self._ev.sigma
-        if self._moving:
-            t = self._step * self.dt
-            o[L["obstacle_position"]] = np.concatenate([m.origin(t) for m in self._moving])
-            o[L["obstacle_velocity"]] = np.concatenate([m.origin_velocity(t) for m in self._moving])
-        return np.clip(o, self._obs_lo, self._obs_hi).astype(np.float32)
+        moving = None
+        if self.obstacle_motions:
+            t = self._loop.step * self.dt
+            moving = (np.concatenate([m.origin(t) for m in self.obstacle_motions]),
+                      np.concatenate([m.origin_velocity(t) for m in self.obstacle_motions]))
+        return observe(self._obs, self.observation_layout, self.wrapped_joints, self._obs_lo, self._obs_hi, q, qdot,
+                       self.point.position(self._loop.kin), target, target_vel, self._loop.ev.sigma, moving)
 
     # ------------------------------------------------------------------ what the loop holds (read-only)
     @property
     def kinematics(self):
         """Forward kinematics (``smgym.robots.KinState``: point positions and Jacobians) at the current q."""
-        return self._kin
+        return self._loop.kin
 
     @property
     def evaluation(self):
         """The constraints at the current state (``smgym.constraints.Evaluation``: sigma (N,), grad (N, n),
         dsdt (N,)); fresh arrays each control period."""
-        return self._ev
+        return self._loop.ev
 
     @property
     def elapsed_steps(self) -> int:
         """Control periods since the reset (the time is ``elapsed_steps * dt`` s)."""
-        return self._step
+        return self._loop.step
+
+    @property
+    def last_qdot(self) -> np.ndarray:
+        """The joint velocity applied in the last control period (n,) rad/s."""
+        return self._loop.last_qdot
 
     @property
     def last_command(self) -> np.ndarray:
@@ -250,7 +265,7 @@ class ArmEnv(gym.Env):
         if held is not None and held is not owner and not replace:
             raise ValueError(f"this environment's control loop already holds the {self.filter.name!r} filter of "
                              f"{held!r}; pass replace=True to replace it (that wrapper then reports nothing)")
-        self.filter = make_filter(filter, self.scenario, **{**self._told(filter), **params})
+        self.filter = self._loop.filter = make_filter(filter, self.scenario, **{**self._told(filter), **params})
         self._filter_owner = owner
         self._check_actuation()
         return self.filter
@@ -278,7 +293,7 @@ class ArmEnv(gym.Env):
                 raise ValueError(f"options['q0'] must be {self.n} finite joint positions, got {options['q0']!r}")
         elif sc.env.q0_noise > 0.0:
             q0 = q0 + self.np_random.uniform(-sc.env.q0_noise, sc.env.q0_noise, self.n)
-        for motion in self._moving:  # a seeded path per episode (smgym.geometry.motion.Crossing)
+        for motion in self.obstacle_motions:  # a seeded path per episode (smgym.geometry.motion.Crossing)
             if hasattr(motion, "reseed"):
                 motion.reseed(self.np_random)
         self.task.reset(self.np_random)
@@ -288,14 +303,11 @@ class ArmEnv(gym.Env):
         if self._faults is not None:
             self._faults.reset(self.np_random)
         self.filter.reset()
-        self._step = 0
         self._action_clipped_total = 0
-        q, qd = self.backend.read()
-        self._kin = kin = self.robot.forward(q)
-        self._ev = ev = self.constraints.evaluate(kin, 0.0)
-        self.filter.check_start(_fill(self._state, q, qd, 0.0, kin, self.point.jacobian(kin), ev))
+        self.filter.check_start(self._loop.reset())
+        ev = self._loop.ev
         sigma = ev.sigma
-        info = self._info(cost=self._violation_sum(sigma), max_violation=max(0.0, float(sigma.max(initial=0.0))),
+        info = self._info(cost=float(violation(sigma)), max_violation=max(0.0, float(sigma.max(initial=0.0))),
                           clipped=0, speed_clipped=0, filter_ns=0, steps=1, rate_limited=0, dropped=0,
                           steps_run=False)
         if self.render_mode == "human":
@@ -316,10 +328,10 @@ class ArmEnv(gym.Env):
         task, point = self.task, self.point
         obs = self._observation()
         target, _ = task.target()
-        error = float(np.linalg.norm(target - point.position(self._kin)))
+        error = float(np.linalg.norm(target - point.position(self._loop.kin)))
         success = task.kind == "reach" and error <= self.scenario.env.success_tolerance
         terminated = bool(task.done or success)
-        truncated = bool(self._step >= self.max_steps and not terminated)
+        truncated = bool(self._loop.step >= self.max_steps and not terminated)
         info = self._info(cost=cost / k, max_violation=float(worst), clipped=clipped, speed_clipped=speed_clipped,
                           filter_ns=filter_ns, steps=k, error=error,
                           rate_limited=0 if limiter is None else limiter.limited - limited0,
@@ -331,66 +343,8 @@ class ArmEnv(gym.Env):
         return obs, -error, terminated, truncated, info
 
     def _control(self, qdot_cmd: np.ndarray) -> tuple[float, float, int, int, int]:
-        """Up to frame_skip control periods with the command ``qdot_cmd`` (n,) rad/s held.
-
-        Returns the summed cost terms, the worst violation, the number of periods whose filtered velocity was
-        limited to v_max, the filter's wall time (ns) and the number of periods run.
-        """
-        backend, filt, task, robot, point = self.backend, self.filter, self.task, self.robot, self.point
-        evaluate, read, apply, advance, jac = (self.constraints.evaluate, backend.read, backend.apply,
-                                               task.advance, point.jacobian)
-        vmax, neg_vmax, applied, dt, st = self.v_max, self._neg_vmax, self._applied, self.dt, self._state
-        perf, minimum, maximum = time.perf_counter_ns, np.minimum, np.maximum
-        kin, ev = self._kin, self._ev
-        step, max_steps, frame_skip = self._step, self.max_steps, self.frame_skip
-        limiter, faults = self._limiter, self._faults
-        noisy = faults is not None and faults.spec.sensing
-        cost = worst = 0.0
-        speed_clipped = filter_ns = k = 0
-        peak = self._peak
-        peak.fill(-np.inf)
-        q, qd = read()
-        while k < frame_skip:
-            k += 1
-            if noisy:  # the filter sees what the encoders report
-                qs, qds = faults.sense(q, qd)
-                kin_s = robot.forward(qs)
-                _fill(st, qs, qds, step * dt, kin_s, jac(kin_s), evaluate(kin_s, step * dt))
-            else:
-                _fill(st, q, qd, step * dt, kin, jac(kin), ev)
-            t0 = perf()
-            qdot, scale = filt(st, qdot_cmd)
-            filter_ns += perf() - t0
-            if qdot is not qdot_cmd:  # the command itself is within v_max (the action is clipped to [-1, 1])
-                maximum(minimum(qdot, vmax, out=applied), neg_vmax, out=applied)
-                if applied.tobytes() != qdot.tobytes():
-                    speed_clipped += 1
-                qdot = applied
-            if faults is not None:
-                qdot = faults.transmit(qdot)
-            if limiter is not None:  # the velocity interface: at most a_max dt from the last applied velocity
-                qdot = limiter.apply(qdot, out=self._rated)
-            apply(qdot)
-            advance(scale, dt)
-            step += 1
-            q, qd = read()
-            kin = robot.forward(q)
-            ev = evaluate(kin, step * dt)
-            np.maximum(peak, ev.sigma, out=peak)
-            top = ev.sigma.max()
-            if top > 0.0:
-                cost += self._violation_sum(ev.sigma)
-                if top > worst:
-                    worst = top
-            if task.done or step >= max_steps:
-                break
-        self._kin, self._ev, self._step = kin, ev, step
-        self.last_qdot = qdot.copy()  # the velocity applied in the last period (rad/s)
-        return cost, float(worst), speed_clipped, filter_ns, k
-
-    @staticmethod
-    def _violation_sum(sigma: np.ndarray) -> float:
-        return float(np.maximum(sigma, 0.0).sum())
+        """Up to frame_skip control periods with the command ``qdot_cmd`` (n,) rad/s held (``Loop.run``)."""
+        return self._loop.run(qdot_cmd, self.frame_skip, self.max_steps)
 
     def _check_action(self, action) -> np.ndarray:
         a = np.asarray(action, dtype=float)
@@ -404,8 +358,8 @@ class ArmEnv(gym.Env):
               error=None, steps_run: bool = True) -> dict:
         target, _ = self.task.target()
         if error is None:
-            error = float(np.linalg.norm(target - self.point.position(self._kin)))
-        sigma = self._ev.sigma
+            error = float(np.linalg.norm(target - self.point.position(self._loop.kin)))
+        sigma = self._loop.ev.sigma
         diag = self.filter.diagnostics()
         self.filter_us_per_step = filter_ns / 1e3 / steps
         if self.report_timing:  # wall-clock figures make info differ between identical runs
@@ -420,10 +374,10 @@ class ArmEnv(gym.Env):
             "action_clipped": clipped,
             "action_clipped_total": self._action_clipped_total,
             "speed_clipped": speed_clipped,
-            "sigma_max": self._peak.copy() if steps_run else self._ev.sigma.copy(),
+            "sigma_max": self._loop.peak.copy() if steps_run else self._loop.ev.sigma.copy(),
             "rate_limited": rate_limited,
             "command_dropped": dropped,
-            "t": self._step * self.dt,
+            "t": self._loop.step * self.dt,
             "progress": float(self.task.progress),
         }
 

@@ -8,7 +8,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..control.simulator import KinematicBackend
+
 BACKENDS = ("pybullet", "kinematic")
+__all__ = ["BACKENDS", "KinematicBackend", "PyBulletBackend", "connect", "connect_arm", "effort_check"]
 
 
 def connect(gui: bool) -> int:
@@ -43,58 +46,6 @@ def connect_arm(scenario, gui: bool = False):
         if p.isConnected(client):
             p.disconnect(client)
         raise
-
-
-class KinematicBackend:
-    """Assumption 1 of the paper, q_dot = q_dot_d, integrated by Euler: q <- q + dt q_dot (exact, fast).
-
-    Finite position limits (``lower``, ``upper``, rad) act as hard stops, as PyBullet's joint limits do: a joint
-    that would pass its limit stops on it, and ``read`` reports the velocity it really moved with over the period,
-    (q_limit - q_before) / dt (0 for a joint already resting on its limit), not the command. Every other joint
-    reports the command, so on both backends the reported velocity is the one that moved q over the last period
-    (PyBullet integrates semi-implicitly: q_k+1 = q_k + dt q_dot_k+1). ``clamped`` counts the joint-periods cut
-    short by a limit since the reset.
-    """
-
-    name = "kinematic"
-    client = None
-
-    def __init__(self, n: int, dt: float, lower: np.ndarray | None = None, upper: np.ndarray | None = None):
-        self.n, self.dt = int(n), float(dt)
-        self.q = np.zeros(self.n)
-        self.qdot = np.zeros(self.n)
-        self.clamped = 0
-        self._next = np.empty(self.n)
-        self._hit = np.empty(self.n, dtype=bool)
-        lo = np.full(self.n, -np.inf) if lower is None else np.asarray(lower, dtype=float)
-        hi = np.full(self.n, np.inf) if upper is None else np.asarray(upper, dtype=float)
-        self._limited = bool(np.isfinite(lo).any() or np.isfinite(hi).any())
-        self._lo, self._hi = lo, hi
-
-    def reset(self, q: np.ndarray, qdot: np.ndarray | None = None) -> None:
-        self.q[:] = q
-        self.qdot[:] = 0.0 if qdot is None else qdot
-        self.clamped = 0
-
-    def read(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.q.copy(), self.qdot.copy()
-
-    def apply(self, qdot: np.ndarray) -> None:
-        nxt = self._next
-        self.qdot[:] = qdot
-        np.multiply(qdot, self.dt, out=nxt)
-        nxt += self.q  # Euler
-        if self._limited:
-            hit = np.greater(nxt, self._hi, out=self._hit)
-            hit |= nxt < self._lo
-            if hit.any():  # hard stops: the joint ends on its limit, at the velocity that got it there
-                np.clip(nxt, self._lo, self._hi, out=nxt)
-                self.qdot[hit] = (nxt[hit] - self.q[hit]) / self.dt
-                self.clamped += int(np.count_nonzero(hit))
-        self.q[:] = nxt
-
-    def close(self) -> None:
-        pass
 
 
 class PyBulletBackend:

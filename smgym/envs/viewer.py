@@ -34,7 +34,7 @@ def build_scene(client: int, scenario, *, width: int = 480, height: int = 360) -
         path_points = path_polyline(sc.reference)
         look.append(path_points)
     else:
-        from .tasks import ReachTask
+        from ..control.tasks import ReachTask
 
         task = ReachTask(sc)
         rng = np.random.default_rng(0)

@@ -21,6 +21,20 @@ MODES = ("task", "joint")
 GUARD = 1.0  # the default block_violation: the filter stops the task beyond its own bound (51)
 
 
+def filter_params(scenario, params: dict) -> SupervisorParams:
+    """The scenario's supervisor settings with a filter's overrides ``params`` (any field of ``SupervisorParams`` but
+    Ts); the guard ``block_violation`` armed at ``GUARD`` unless set, ``report_bound`` off unless set."""
+    valid = [f.name for f in dataclasses.fields(SupervisorParams) if f.name != "Ts"]
+    bad = sorted(set(params) - set(valid))
+    if bad:
+        raise ValueError(f"unknown sliding-mode parameters {bad}; valid parameters are {valid}")
+    params = dict(params)
+    if "block_violation" not in params and scenario.supervisor.block_violation is None:
+        params["block_violation"] = GUARD
+    params.setdefault("report_bound", False)  # the per-step estimate of (37) costs a few us when active
+    return dataclasses.replace(scenario.supervisor, **params)
+
+
 class SlidingModeFilter(Filter):
     """q_dot = f_AR q_dot_cmd + B b_SM (eqs. 6, 38) for a scenario's constraints.
 
@@ -65,14 +79,7 @@ class SlidingModeFilter(Filter):
             raise ValueError(f"unknown mode {mode!r}; valid modes are {list(MODES)}")
         if actuation not in ACTUATION:
             raise ValueError(f"unknown actuation {actuation!r}; valid ones are {list(ACTUATION)}")
-        valid = [f.name for f in dataclasses.fields(SupervisorParams) if f.name != "Ts"]
-        bad = sorted(set(params) - set(valid))
-        if bad:
-            raise ValueError(f"unknown sliding-mode parameters {bad}; valid parameters are {valid}")
-        if "block_violation" not in params and sc.supervisor.block_violation is None:
-            params["block_violation"] = GUARD
-        params.setdefault("report_bound", False)  # the per-step estimate of (37) costs a few us when active
-        p = dataclasses.replace(sc.supervisor, **params)
+        p = filter_params(sc, params)
         self.mode = mode
         self.actuation = actuation
         self.names = sc.constraints.names

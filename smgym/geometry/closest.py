@@ -29,12 +29,12 @@ from ..control.kernels import njit
 _TINY = 1e-24  # m^2: a segment shorter than 1e-12 m is a point
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _clamp01(x: float) -> float:
     return 0.0 if x < 0.0 else (1.0 if x > 1.0 else x)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def segment_params(p1, d1, p2, d2) -> tuple[float, float]:
     """(s, t) in [0, 1]^2 of the closest points p1 + s d1 and p2 + t d2 of two segments (points (3,) and their
     directions, end minus start); a segment of zero length is a point. Parallel segments: s = 0 (Ericson 5.1.9)."""
@@ -60,20 +60,36 @@ def segment_params(p1, d1, p2, d2) -> tuple[float, float]:
     return s, t
 
 
+@njit(cache=True, inline="always")
+def round_round_into(p1, d1, r1: float, p2, d2, r2: float, pa, pb, n) -> float:
+    """``round_round`` without allocating: the witnesses and the direction written into ``pa``, ``pb``, ``n`` (3,);
+    returns d."""
+    s, t = segment_params(p1, d1, p2, d2)
+    dist2 = 0.0
+    for k in range(3):
+        pa[k] = p1[k] + s * d1[k]  # the segments' closest points, for now
+        pb[k] = p2[k] + t * d2[k]
+        n[k] = pb[k] - pa[k]
+        dist2 += n[k] * n[k]
+    dist = math.sqrt(dist2)
+    if dist > 0.0:
+        for k in range(3):
+            n[k] /= dist
+    else:
+        n[0], n[1], n[2] = 0.0, 0.0, 1.0
+    for k in range(3):
+        pa[k] += r1 * n[k]
+        pb[k] -= r2 * n[k]
+    return dist - r1 - r2
+
+
 @njit(cache=True)
 def round_round(p1, d1, r1: float, p2, d2, r2: float):
     """Two capsules (segment p + [0, 1] d, radius r; a sphere has d = 0): (d, p_a, p_b, n). Where the segments meet
     (no direction between them), n is z."""
-    s, t = segment_params(p1, d1, p2, d2)
-    ca = p1 + s * d1
-    cb = p2 + t * d2
-    v = cb - ca
-    dist = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-    if dist > 0.0:
-        n = v / dist
-    else:
-        n = np.array([0.0, 0.0, 1.0])
-    return dist - r1 - r2, ca + r1 * n, cb - r2 * n, n
+    pa, pb, n = np.empty(3), np.empty(3), np.empty(3)
+    d = round_round_into(p1, d1, r1, p2, d2, r2, pa, pb, n)
+    return d, pa, pb, n
 
 
 @njit(cache=True)

@@ -8,8 +8,8 @@ Builders (DH, planar, URDF) whose joint axes are not z are re-expressed in this 
 Characteristic points (Sec. 4.5) are rigidly attached to a link at a fixed offset in that link's frame. The
 Jacobian of a point on link l is column k = z_k x (p - o_k) for every joint k <= l, zero otherwise (eq. 2).
 
-``forward`` runs once per control period, so it is written as a fixed sequence of about fifteen numpy calls
-on scratch arrays built once per chain (``_Workspace``); the arrays it returns are always fresh.
+``forward`` runs once per control period, ``forward_batch`` once per period for B robots: both are one compiled
+loop (``smgym.robots.kernels``); the arrays they return are always fresh.
 """
 
 from __future__ import annotations
@@ -19,7 +19,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import kernels
 from .transforms import pose, z_to
+
+PARALLEL = 64  # robots from which the batched kernels share them among the cores (thread start-up ~10 us)
 
 _AXES = {"x": 0, "y": 1, "z": 2}
 
@@ -151,12 +154,7 @@ class SerialChain:
             if k > 0:
                 F = pose(rotation=align[k - 1].T) @ F
             fixed_z[k] = F @ pose(rotation=align[k])
-        # A_k(q) = F'_k Rz(q) = F'_k (C0 + cos q Cc + sin q Cs): linear in (1, cos q, sin q).
-        C0 = np.diag([0.0, 0.0, 1.0, 1.0])
-        Cc = np.diag([1.0, 1.0, 0.0, 0.0])
-        Cs = np.zeros((4, 4))
-        Cs[0, 1], Cs[1, 0] = -1.0, 1.0
-        self._basis = np.stack([fixed_z @ C0, fixed_z @ Cc, fixed_z @ Cs], axis=1).reshape(n, 3, 16)
+        self._fixed_z = fixed_z
 
         names = [p.name for p in self.points]
         if len(set(names)) != len(names):
@@ -170,77 +168,46 @@ class SerialChain:
             off = np.asarray(p.offset, dtype=float)
             offs[i, :3, 0] = align[p.link - 1].T @ off if p.link > 0 else off
         self._point_offset = offs
+        self._offset4 = np.ascontiguousarray(offs[:, :, 0])
+        self._link64 = links.astype(np.int64)
         self._index = {name: i for i, name in enumerate(names)}
         self._qshape = (n,)
-        self._ws = _Workspace(self)
-
-    def __getstate__(self) -> dict:
-        # the workspace is views into its own buffers: a copy or a pickle would break the aliasing; rebuild it
-        state = self.__dict__.copy()
-        del state["_ws"]
-        return state
-
-    def __setstate__(self, state: dict) -> None:
-        self.__dict__.update(state)
-        self._ws = _Workspace(self)
 
     # ------------------------------------------------------------------ hot path
     def forward(self, q: np.ndarray) -> KinState:
-        """Frames, point positions (P, 3) and point Jacobians (P, 3, n) at joint positions ``q`` (n,) rad.
-
-        The returned arrays are fresh on every call (a KinState kept from an earlier step stays valid), but the
-        computation goes through per-chain scratch arrays: one chain must not run ``forward`` from two threads at once.
-        """
-        if q.__class__ is not np.ndarray:
+        """Frames (n + 1, 4, 4), point positions (P, 3) and point Jacobians (P, 3, n) at joint positions ``q`` (n,)
+        rad: ``forward_batch`` for a batch of one (the arrays are fresh on every call)."""
+        if q.__class__ is not np.ndarray or q.dtype != np.float64:
             q = np.asarray(q, dtype=float)
         if q.shape != self._qshape:
             raise ValueError(f"q must have shape ({self.n},), got {np.shape(q)}")
-        ws = self._ws
-        # frames: A_k = F'_k Rz(q_k) is linear in w_k = (1, cos q_k, sin q_k), so A_{k-1} A_k is linear in
-        # w_{k-1} (x) w_k (9 weights, A_0 = the base): one product gives the frames' pairwise products, and a
-        # prefix product over the pairs (ceil(log2(n + 1)) - 1 batched products) the frames T_k = T_0 A_1 ... A_k.
-        np.cos(q, out=ws.cos)
-        np.sin(q, out=ws.sin)
-        w = ws.w
-        np.multiply(w[ws.w_left], w[ws.w_right], out=ws.w2_flat)
-        np.matmul(ws.w2, ws.basis2, out=ws.pairs)
-        for a, b, out in ws.levels:
-            np.matmul(a, b, out=out)
-        frames = ws.frames.copy()
-        # the points p_i = T_l(i) offset_i, the joint origins o_k and the axes z_k, from one product
-        np.dot(ws.frame_rows, ws.columns, out=ws.products)
-        Y = ws.products_flat[ws.take_y]  # rows [p_1 .. p_P, o_1 .. o_n]
-        S = ws.products_flat[ws.take_s]  # the skew matrices of the axes side by side, (3, 3 n)
-        # eq. (2): J_i[:, k] = z_k x p_i - z_k x o_k. C = [p; o] S holds z_k x p_i and z_k x o_k; J takes the
-        # first minus the second, and zero for the joints k >= link(i) that do not move point i.
-        np.dot(Y, S, out=ws.C)
-        J = ws.C_flat[ws.take_zp]
-        J -= ws.C_flat[ws.take_zo]
-        return KinState(q, frames, Y[: ws.P], J)
+        n, P = self.n, len(self.points)
+        frames, points, jac = np.empty((1, n + 1, 4, 4)), np.empty((1, P, 3)), np.empty((1, P, 3, n))
+        kernels.forward(np.ascontiguousarray(q).reshape(1, n), self.base, self._fixed_z, self._link64,
+                        self._offset4, frames, points, jac)
+        return KinState(q, frames[0], points[0], jac[0])
+
+    def forward_batch(self, q: np.ndarray) -> KinState:
+        """``forward`` for B configurations ``q`` (B, n) rad at once: a KinState whose arrays have a leading robot
+        axis, q (B, n), frames (B, n + 1, 4, 4), points (B, P, 3) m, jacobians (B, P, 3, n) m/rad (fresh arrays;
+        compiled, ``smgym.robots.kernels``, the robots shared among the cores from ``PARALLEL`` of them)."""
+        q = np.ascontiguousarray(q, dtype=float)
+        if q.ndim != 2 or q.shape[1] != self.n:
+            raise ValueError(f"q must have shape (B, {self.n}), got {q.shape}")
+        B, n, P = q.shape[0], self.n, len(self.points)
+        frames, points, jac = np.empty((B, n + 1, 4, 4)), np.empty((B, P, 3)), np.empty((B, P, 3, n))
+        run = kernels.forward_parallel if B >= PARALLEL else kernels.forward
+        run(q, self.base, self._fixed_z, self._link64, self._offset4, frames, points, jac)
+        return KinState(q, frames, points, jac)
 
     def positions(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Frames (..., n + 1, 4, 4) and point positions (..., P, 3) for a batch of configurations (..., n)."""
         q = np.asarray(q, dtype=float)
         if q.shape[-1:] != (self.n,):
             raise ValueError(f"q must have shape (..., {self.n}), got {q.shape}")
-        T = np.moveaxis(self._frames(q), 0, -3)
-        return T, np.matmul(T[..., self._point_link, :, :], self._point_offset)[..., :3, 0]
-
-    def _frames(self, q: np.ndarray) -> np.ndarray:
-        """World transforms of frames 0..n, joint axis first: shape (n + 1, ..., 4, 4) for q of shape (..., n)."""
-        n = self.n
-        w = np.ones(q.shape + (1, 3))  # rows [1, cos q, sin q]
-        np.cos(q, out=w[..., 0, 1])
-        np.sin(q, out=w[..., 0, 2])
-        A = np.matmul(w, self._basis).reshape(q.shape + (4, 4))  # A_k(q_k) = F'_k Rz(q_k)
-        T = np.empty((n + 1,) + q.shape[:-1] + (4, 4))
-        T[0] = self.base
-        T[1:] = np.moveaxis(A, -3, 0)
-        d = 1  # inclusive prefix product T_k = T_0 A_1 ... A_k, in log2(n + 1) batched products
-        while d <= n:
-            T[d:] = T[:-d] @ T[d:]
-            d *= 2
-        return T
+        kin = self.forward_batch(q.reshape(-1, self.n))
+        lead = q.shape[:-1]
+        return kin.frames.reshape(lead + kin.frames.shape[1:]), kin.points.reshape(lead + kin.points.shape[1:])
 
     # ------------------------------------------------------------------ look-ups
     @property
@@ -303,86 +270,6 @@ class SerialChain:
         return f"SerialChain({self.name!r}, n={self.n}, points={list(self.point_names)})"
 
 
-class _Workspace:
-    """Constants, scratch arrays and views into them for ``SerialChain.forward`` (built once per chain).
-
-    Frames live in a buffer (L + n + 1, 4, 4): L identity pads, the base, then frames 1..n. The pads let
-    every level of the prefix product be one batched product over all n frames (a frame whose partner index
-    falls before the base multiplies an identity), and two such buffers alternate so that no product writes
-    over its own inputs.
-    """
-
-    def __init__(self, chain: SerialChain):
-        n, P = chain.n, len(chain.points)
-        self.P = P
-        # w_k = (1, cos q_k, sin q_k) for k = 1..n, with w_0 = (1, 0, 0) for the base
-        w = np.zeros((n + 1, 3))
-        w[:, 0] = 1.0
-        self.w = w.ravel()
-        self.cos, self.sin = w[1:, 1], w[1:, 2]
-        # pair weights w2[k-1, 3a + b] = w_{k-1}[a] w_k[b] and their matrices basis_{k-1}[a] @ basis_k[b]
-        k, a, b = np.meshgrid(np.arange(1, n + 1), np.arange(3), np.arange(3), indexing="ij")
-        self.w_left, self.w_right = ((k - 1) * 3 + a).ravel(), (k * 3 + b).ravel()
-        self.w2 = np.empty((n, 1, 9))
-        self.w2_flat = self.w2.reshape(-1)
-        basis = np.concatenate([np.zeros((1, 3, 16)), chain._basis]).reshape(n + 1, 3, 4, 4)
-        basis[0, 0] = chain.base
-        self.basis2 = np.matmul(basis[:-1, :, None], basis[1:, None, :]).reshape(n, 9, 16)
-        # prefix product over the pairs: after the pairs each frame holds the product of 2 factors; each level
-        # multiplies by the frame d = 2, 4, ... places before it until every frame holds all n + 1
-        ds = []
-        width = 2
-        while width < n + 1:
-            ds.append(width)
-            width *= 2
-        L = max(ds, default=1) - 1
-        bufs = [np.empty((L + n + 1, 4, 4)) for _ in range(2)]
-        for buf in bufs:
-            buf[:L] = np.eye(4)
-            buf[L] = chain.base
-        self.pairs = bufs[0][L + 1 :].reshape(n, 1, 16)
-        self.levels = []
-        for i, d in enumerate(ds):
-            src, dst = bufs[i % 2], bufs[(i + 1) % 2]
-            self.levels.append((src[L + 1 - d : L + 1 - d + n], src[L + 1 :], dst[L + 1 :]))
-        final = bufs[len(ds) % 2]
-        self.frames = final[L:]  # frames 0..n, (n + 1, 4, 4)
-        # one product of the frame rows (4 (n + 1), 4) with the columns [offset_1 .. offset_P | e_4 | e_3 | -e_3 | 0]
-        # (4, P + 4) holds every point (T_l offset_i), origin (T_k e_4), axis (+-T_k e_3) and a zero
-        self.frame_rows = self.frames.reshape(-1, 4)
-        cols = np.zeros((4, 4))
-        cols[3, 0], cols[2, 1], cols[2, 2] = 1.0, 1.0, -1.0
-        self.columns = np.concatenate([chain._point_offset[:, :, 0].T, cols], axis=1)
-        self.products = np.empty((4 * (n + 1), P + 4))
-        self.products_flat = self.products.reshape(-1)
-
-        def at(frame, row, col):  # flat index of products[4 frame + row, col]
-            return (np.asarray(frame) * 4 + row) * (P + 4) + col
-
-        r = np.arange(3)
-        take_p = at(chain._point_link[:, None], r, np.arange(P)[:, None])
-        take_o = at(np.arange(1, n + 1)[:, None], r, P)
-        self.take_y = np.concatenate([take_p, take_o]).astype(np.intp)  # rows [p_1 .. p_P, o_1 .. o_n], (P + n, 3)
-        # S[j, i n + k] = skew(z_k)[i, j] = -eps_ijl z_k[l]: +z_k[l], -z_k[l] or 0
-        eps = np.zeros((3, 3, 3))
-        eps[0, 1, 2] = eps[1, 2, 0] = eps[2, 0, 1] = 1.0
-        eps[0, 2, 1] = eps[2, 1, 0] = eps[1, 0, 2] = -1.0
-        j, i, k = np.meshgrid(np.arange(3), np.arange(3), np.arange(1, n + 1), indexing="ij")
-        l_ = (3 - i - j) % 3
-        sign = -eps[i, j, l_]
-        col = np.where(sign > 0, P + 1, np.where(sign < 0, P + 2, P + 3))
-        self.take_s = at(k, l_, col).reshape(3, 3 * n).astype(np.intp)
-        # C = [p; o] @ S, flat, with a trailing zero that the joints not moving a point gather
-        C_flat = np.zeros((P + n) * 3 * n + 1)
-        self.C_flat = C_flat
-        self.C = C_flat[:-1].reshape(P + n, 3 * n)
-        zero = C_flat.size - 1
-        ip, a3, kp = np.meshgrid(np.arange(P), np.arange(3), np.arange(n), indexing="ij")
-        moves = kp < chain._point_link[ip]
-        self.take_zp = np.where(moves, ip * 3 * n + a3 * n + kp, zero).astype(np.intp)  # (z_k x p_i)_a
-        self.take_zo = np.where(moves, (P + kp) * 3 * n + a3 * n + kp, zero).astype(np.intp)  # (z_k x o_k)_a
-
-
 @dataclass(frozen=True)
 class Task:
     """The tracking task: coordinates ``axes`` of the point ``point`` (eq. 1: p = l(q), m = len(axes))."""
@@ -408,9 +295,9 @@ class Task:
         return len(self.axes)
 
     def position(self, kin: KinState) -> np.ndarray:
-        """Task position p, shape (m,)."""
-        return kin.points[self.point, self._sel]
+        """Task position p, shape (m,) (or (B, m) for a batched kin)."""
+        return kin.points[..., self.point, self._sel]
 
     def jacobian(self, kin: KinState) -> np.ndarray:
-        """Task Jacobian J, shape (m, n) (eq. 2)."""
-        return kin.jacobians[self.point, self._sel]
+        """Task Jacobian J, shape (m, n) (eq. 2) (or (B, m, n) for a batched kin)."""
+        return kin.jacobians[..., self.point, self._sel, :]

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from ..control.controller import task_velocity
 from ..resolution import Resolution
 
 #: Kp (1/s) for scenarios without a [controller] (reach): as benchmarks/env_speed.py
@@ -144,8 +145,7 @@ class Source:
         kin = self.robot.forward(o.q)
         p = self.task.position(kin)
         J = self.task.jacobian(kin)
-        pdot_d = self.Kp * (o.target - p)
-        pdot_d += self.reference_velocity(o)
+        pdot_d = task_velocity(p, o.target, self.reference_velocity(o), self.Kp)  # eq. (53)
         return Tracking(kin, p, J, self.resolver(J), pdot_d)
 
     def reference_velocity(self, o: Observation) -> np.ndarray:

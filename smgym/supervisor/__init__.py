@@ -5,7 +5,7 @@ from .blocking import Blocking
 from .laws import MinNormQP, make_law, pinv, transpose
 from .lowpass import LowPass
 from .params import INITIAL, LAWS, NON_TRANSVERSAL, YIELD_TOL, SupervisorParams, check_filter
-from .supervisor import InitialStateError, NoFilter, SlidingModeSupervisor, StepInfo
+from .supervisor import InitialStateError, SlidingModeSupervisor, StepInfo
 from .variants import VARIANTS
 from .yielding import Yielding
 
@@ -20,7 +20,6 @@ __all__ = [
     "InitialStateError",
     "LowPass",
     "MinNormQP",
-    "NoFilter",
     "SlidingModeSupervisor",
     "StepInfo",
     "SupervisorParams",

@@ -422,25 +422,3 @@ class SlidingModeSupervisor:
             if bad.any():
                 raise ValueError(f"{name} has non-finite entries at {np.argwhere(bad).tolist()}: {a[bad]}")
         raise ValueError("the supervisor's phi or q_dot overflowed to a non-finite value")
-
-
-class NoFilter:
-    """The unsupervised arm (``--filter none``): q_dot = q_dot_cmd, with phi reported for comparison."""
-
-    def __init__(self, K, n: int):
-        self.K = np.asarray(K, dtype=float)
-        self.n = int(n)
-        self.time_scale = 1.0
-        self.f_ar = 1.0
-        self.b_sm = np.zeros(self.n)
-        self.info: StepInfo | None = None
-
-    def reset(self) -> None:
-        self.info = None
-
-    def step(self, sigma, grad, dsdt, B, qdot_cmd) -> np.ndarray:
-        sdot = grad @ qdot_cmd + dsdt
-        phi = sigma + self.K * sdot
-        self.info = StepInfo(phi, sdot, np.zeros(sigma.shape, dtype=bool), _NONE, np.zeros(self.n), 1.0, 1.0,
-                             None, False, math.inf, 0.0)
-        return qdot_cmd

@@ -36,7 +36,7 @@ class TrackTask:
 
     def advance(self, time_scale: float, dt: float) -> None:
         self.scale = time_scale
-        lam = self.lam + time_scale * self.lambda_dot * dt
+        lam = self.controller.advance(self.lam, time_scale, dt)
         if lam >= self.lambda_end:
             lam, self.done = self.lambda_end, True
         self.lam = lam

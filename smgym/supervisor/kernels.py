@@ -1,0 +1,185 @@
+"""The sliding-mode supervisor of Fig. 4 for B robots at once, compiled by numba (``BatchSupervisor``).
+
+One sample per robot, as ``SlidingModeSupervisor.step`` takes it with the transpose law (eq. 36), ideal joints
+(Assumption 1), the guard of ``block_violation`` and both blocking detectors (Sec. 4.4); each robot has its own
+active set, its own filter state b_SM and its own f_AR. The task's null-space projector B = I - J^+ J (eq. 6) is
+given per robot (``smgym.resolution.kernels.projectors``).
+
+Stop codes: 0 none, 1 "repeated", 2 "non-transversal", 3 "violation" (``STOPS``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..control.kernels import njit, prange
+
+STOPS = (None, "repeated", "non-transversal", "violation")
+
+
+@njit(cache=True, inline="always")
+def _step_one(b, sigma, grad, dsdt, Bm, task, qdot_cmd, K, alpha_K, u_plus, gain, ar_gain, b_floor, tol2,
+              block_steps, block_tol, guard, state_b, peak, f_ar, previous, count, reaching, qdot, scale,
+              active, stop, corrected, gb) -> None:
+    N, n = grad.shape[1], grad.shape[2]
+    f = f_ar[b]
+    x = state_b[b]
+    out = qdot[b]
+    for j in range(n):
+        out[j] = f * qdot_cmd[b, j]
+    have_Bb = peak[b] != 0.0
+    Bb = np.zeros(n)
+    if have_Bb:  # eq. (6) with b = b_c + b_SM (38), the task scaled by f_AR (Sec. 4.3)
+        if task:
+            for r in range(n):
+                s = 0.0
+                for c in range(n):
+                    s += Bm[b, r, c] * x[c]
+                Bb[r] = s
+        else:
+            for j in range(n):
+                Bb[j] = x[j]
+        for j in range(n):
+            out[j] += Bb[j]
+    phi_max = -math.inf
+    sdot = np.empty(N)
+    phi = np.empty(N)
+    for i in range(N):  # eq. (39)
+        r = dsdt[b, i]
+        for j in range(n):
+            r += grad[b, i, j] * out[j]
+        sdot[i] = r
+        p = K[i] * r + sigma[b, i]
+        phi[i] = p
+        if p > phi_max or p != p:
+            phi_max = p
+    code = 0
+    if not (phi_max == phi_max and abs(phi_max) < math.inf):
+        code = -1  # non-finite: the caller raises
+    over = False
+    if guard.shape[0] > 0 and not reaching[b]:
+        for i in range(N):
+            if sigma[b, i] > guard[i]:
+                over = True
+    h = 0
+    act = active[b]
+    for i in range(N):
+        act[i] = False
+    u = np.zeros(n)
+    have_u = False
+    if code == 0 and (phi_max > 0.0 or over):
+        last = -1
+        nt_stop = False
+        for i in range(N):
+            cand = phi[i] > 0.0 or (over and sigma[b, i] > guard[i])
+            if not cand:
+                continue
+            rn2 = 0.0
+            g = gb[b, i]
+            for c in range(n):
+                s = 0.0
+                if task:
+                    for k in range(n):
+                        s += grad[b, i, k] * Bm[b, k, c]
+                else:
+                    s = grad[b, i, c]
+                g[c] = s
+                rn2 += s * s
+            if rn2 < tol2:  # eq. (44) fails: unsupervised; Sec. 4.4's non-transversal block
+                if sigma[b, i] > block_tol[i] and sdot[i] > 0.0:
+                    nt_stop = True
+                continue
+            act[i] = True
+            h += 1
+            last = i
+        if nt_stop:
+            code = 2
+        if over and code == 0:
+            for i in range(N):
+                if act[i] and sigma[b, i] > guard[i] and sdot[i] > 0.0:
+                    code = 3  # a transversal constraint beyond the guard, still driven out
+                    break
+        if h == 1:  # eqs. (36), (35), (25) all give d = -L (eq. 22)
+            g = gb[b, last]
+            sv = 0.0
+            for c in range(n):
+                sv += g[c] * g[c]
+            w = -u_plus / math.sqrt(sv)
+            for c in range(n):
+                u[c] = w * g[c]
+            have_u = True
+        elif h > 1:  # eq. (36): d = -L^T 1, L = diag(alpha K) nabla sigma^T B (eq. 42)
+            for i in range(N):
+                if act[i]:
+                    for c in range(n):
+                        u[c] -= alpha_K[i] * gb[b, i, c]
+            norm = 0.0
+            for c in range(n):
+                norm += u[c] * u[c]
+            norm = math.sqrt(norm)
+            if norm > 0.0:
+                for c in range(n):
+                    u[c] *= u_plus / norm
+                have_u = True
+    # Sec. 4.3: u_AR = 0 when some supervised constraint is unfulfilled now and at the previous sample
+    repeated = False
+    prev = previous[b]
+    for i in range(N):
+        if act[i] and prev[i]:
+            repeated = True
+        prev[i] = act[i]
+    if ar_gain > 0.0:
+        f_ar[b] = f + ar_gain * ((0.0 if repeated else 1.0) - f)
+    if reaching[b] and h == 0:
+        reaching[b] = False
+    count[b] = count[b] + 1 if (repeated and not reaching[b]) else 0
+    if count[b] >= block_steps and code == 0:
+        code = 1
+    if code == 2:  # Sec. 4.4: nothing in the null space helps; stop the arm
+        for j in range(n):
+            out[j] = 0.0
+        have_u = False
+    elif code > 0:  # Sec. 4.4: stop the task, keep the correction
+        for j in range(n):
+            out[j] = Bb[j]
+    if have_u:  # eq. (40)
+        for j in range(n):
+            x[j] += gain * (u[j] - x[j])
+        peak[b] = math.inf
+    elif peak[b] != 0.0:  # eq. (40) with u = 0; below the floor b_SM becomes exactly 0
+        top = 0.0
+        for j in range(n):
+            x[j] *= 1.0 - gain
+            top = max(top, abs(x[j]))
+        peak[b] = top if peak[b] == math.inf else peak[b] * (1.0 - gain)
+        if 0.0 < peak[b] < b_floor:
+            for j in range(n):
+                x[j] = 0.0
+            peak[b] = 0.0
+    stop[b] = code
+    corrected[b] = have_Bb
+    scale[b] = 0.0 if code > 0 else f
+
+
+@njit(cache=True)
+def step(sigma, grad, dsdt, Bm, task, qdot_cmd, K, alpha_K, u_plus, gain, ar_gain, b_floor, tol2, block_steps,
+         block_tol, guard, state_b, peak, f_ar, previous, count, reaching, qdot, scale, active, stop,
+         corrected, gb) -> None:
+    """One sample for every robot (``_step_one``), one after the other."""
+    for b in range(sigma.shape[0]):
+        _step_one(b, sigma, grad, dsdt, Bm, task, qdot_cmd, K, alpha_K, u_plus, gain, ar_gain, b_floor, tol2,
+                  block_steps, block_tol, guard, state_b, peak, f_ar, previous, count, reaching, qdot,
+                  scale, active, stop, corrected, gb)
+
+
+@njit(cache=True, parallel=True)
+def step_parallel(sigma, grad, dsdt, Bm, task, qdot_cmd, K, alpha_K, u_plus, gain, ar_gain, b_floor, tol2,
+                  block_steps, block_tol, guard, state_b, peak, f_ar, previous, count, reaching, qdot,
+                  scale, active, stop, corrected, gb) -> None:
+    """``step`` with the robots shared among the cores."""
+    for b in prange(sigma.shape[0]):
+        _step_one(b, sigma, grad, dsdt, Bm, task, qdot_cmd, K, alpha_K, u_plus, gain, ar_gain, b_floor, tol2,
+                  block_steps, block_tol, guard, state_b, peak, f_ar, previous, count, reaching, qdot,
+                  scale, active, stop, corrected, gb)

@@ -1,0 +1,178 @@
+"""The vector environment (``gym.make_vec``, ``smgym.envs.vector_env``) against the scalar one, and its Gymnasium API.
+
+Agreement: robot i of ``ArmVectorEnv`` seeded s follows ``ArmEnv(backend="kinematic")`` seeded s + i, for the same
+actions, under the sliding-mode filter in both modes, over 1,200-2,100 control periods (frame_skip = 1) per robot with
+constraints active and with episodes ending and restarting (a short t_max): joint positions within 1e-9 rad, rewards,
+costs, terminations and truncations alike. Forward kinematics and the constraint rows are the same compiled kernels
+in both; the supervisor's sample is a compiled batch of its own (``smgym.supervisor.kernels``) against the scalar
+``SlidingModeSupervisor``, with per-robot active sets, blocking and f_AR: the measured difference is 0 to 1.1e-16.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import smgym
+from smgym.envs.arm_env import ArmEnv
+from smgym.envs.vector_env import ArmVectorEnv
+
+B = 3
+
+
+def _actions(rng: np.random.Generator, steps: int, n: int, hold: int = 60) -> np.ndarray:
+    """Piecewise-constant random actions (steps, B, n): held for ``hold`` periods, so the arms run into their
+    constraints instead of jittering in place."""
+    blocks = rng.uniform(-1.0, 1.0, (steps // hold + 1, B, n))
+    return np.repeat(blocks, hold, axis=0)[:steps]
+
+
+def _agree(scenario: str, mode: str, steps: int = 1200, **settings) -> dict:
+    vec = ArmVectorEnv(scenario, B, filter="sliding-mode", filter_params={"mode": mode}, frame_skip=1, **settings)
+    envs = [ArmEnv(scenario, backend="kinematic", frame_skip=1, **settings) for _ in range(B)]
+    for e in envs:
+        e.set_filter("sliding-mode", mode=mode)
+    acts = _actions(np.random.default_rng(3), steps, vec.n)
+    vec.reset(seed=11)
+    for i, e in enumerate(envs):
+        e.reset(seed=11 + i)
+    ended = [False] * B
+    worst, active, resets = 0.0, 0, 0
+    for k in range(steps):
+        obs, reward, term, trunc, info = vec.step(acts[k])
+        for i, e in enumerate(envs):
+            if ended[i]:  # NextStep autoreset: this step restarts robot i and ignores its action
+                o, _ = e.reset()
+                r, t, tr, cost = 0.0, False, False, info["cost"][i]
+                resets += 1
+            else:
+                o, r, t, tr, inf = e.step(acts[k, i])
+                cost = inf["cost"]
+                active += bool(inf["filter"]["active"])
+            ended[i] = t or tr
+            assert (t, tr) == (term[i], trunc[i]), (k, i)
+            assert r == pytest.approx(reward[i], abs=1e-9) and cost == pytest.approx(info["cost"][i], abs=1e-9)
+            worst = max(worst, float(np.abs(e.backend.q - vec.q[i]).max()))
+            np.testing.assert_allclose(o, obs[i], atol=1e-6)  # float32
+    return {"worst": worst, "active": active, "resets": resets}
+
+
+#: (scenario, t_max s, periods) -> robot-periods with an active constraint measured in (task, joint) mode
+ACTIVE = {("planar6r-reach", 0.4, 1200): (318, 669), ("iiwa-track-capsules", 0.4, 1200): (584, 364),
+          ("panda-moving-obstacle", 1.0, 2100): (27, 146)}
+
+
+@pytest.mark.parametrize("mode", ["task", "joint"])
+@pytest.mark.parametrize("case", list(ACTIVE), ids=[c[0] for c in ACTIVE])
+def test_each_robot_follows_the_scalar_environment(case, mode):
+    """Planar6R-Reach (goals drawn per robot), Iiwa-Track with its distance rows, Panda-MovingObstacle (each robot its
+    own ball, python-fcl rows), with t_max short enough that every robot restarts twice."""
+    scenario, t_max, steps = case
+    r = _agree(scenario, mode, steps=steps, t_max=t_max)
+    assert r["worst"] <= 1e-9  # measured 0 to 1.1e-16 rad
+    assert r["resets"] >= 2 * B
+    assert r["active"] >= ACTIVE[case][mode == "joint"] / 3, r
+
+
+@pytest.mark.parametrize("env_id", list(smgym.envs.ENV_IDS))
+def test_make_vec_gives_a_batched_vector_env_for_every_id(env_id):
+    env = gym.make_vec(env_id, num_envs=4, vectorization_mode="vector_entry_point", filter="sliding-mode")
+    try:
+        assert isinstance(env.unwrapped, ArmVectorEnv) and env.num_envs == 4
+        single = gym.make(env_id, backend="kinematic")
+        assert env.single_observation_space == single.observation_space
+        assert env.single_action_space == single.action_space
+        single.close()
+        obs, info = env.reset(seed=0)
+        assert obs.shape == (4,) + env.single_observation_space.shape and obs.dtype == np.float32
+        for _ in range(3):
+            obs, reward, term, trunc, info = env.step(env.action_space.sample())
+        assert obs in env.observation_space
+        assert reward.shape == term.shape == trunc.shape == info["cost"].shape == (4,)
+        assert np.all(info["cost"] >= 0.0) and info["_cost"].all()
+    finally:
+        env.close()
+
+
+def test_same_step_autoreset_reports_the_final_observation():
+    env = ArmVectorEnv("planar6r-reach", 2, autoreset_mode="SameStep", t_max=0.04)  # 2 agent steps per episode
+    env.reset(seed=1)
+    env.step(np.zeros((2, env.n)))
+    obs, _, _, trunc, info = env.step(np.ones((2, env.n)))
+    assert trunc.all() and info["_final_obs"].all()
+    assert not np.allclose(info["final_obs"][0], obs[0])  # obs is the new episode's first
+    np.testing.assert_array_equal(env.steps, 0)
+    assert info["final_info"]["t"][0] == pytest.approx(0.04)
+
+
+def test_next_step_autoreset_ignores_the_action_of_a_restarting_robot():
+    env = ArmVectorEnv("planar6r-reach", 2, t_max=0.04)
+    first, _ = env.reset(seed=1)
+    env.step(np.zeros((2, env.n)))
+    _, _, _, trunc, _ = env.step(np.zeros((2, env.n)))
+    assert trunc.all()
+    obs, reward, term, trunc, info = env.step(np.ones((2, env.n)))  # the restart: actions ignored
+    assert not (term.any() or trunc.any()) and np.all(reward == 0.0)
+    np.testing.assert_array_equal(env.steps, 0)
+    assert np.abs(obs[:, env.observation_layout["qdot"]]).max() == 0.0
+
+
+def test_seeds_per_robot_and_reset_mask():
+    env = ArmVectorEnv("planar6r-reach", 3)
+    a, _ = env.reset(seed=[5, 6, 5])
+    np.testing.assert_array_equal(a[0], a[2])
+    assert not np.array_equal(a[0], a[1])
+    goal = env.goal.copy()
+    env.reset(seed=[9, 9, 9], options={"reset_mask": [False, True, False]})
+    np.testing.assert_array_equal(env.goal[[0, 2]], goal[[0, 2]])
+    assert not np.array_equal(env.goal[1], goal[1])
+
+
+def test_bad_input_is_refused_with_the_value_named():
+    env = ArmVectorEnv("planar6r-reach", 2)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"shape \(2, 6\)"):
+        env.step(np.zeros((3, 6)))
+    bad = np.zeros((2, 6))
+    bad[1, 4] = np.nan
+    with pytest.raises(ValueError, match="robot 1 .*non-finite entries at \\[4\\]"):
+        env.step(bad)
+    with pytest.raises(ValueError, match="num_envs must be a positive integer"):
+        ArmVectorEnv("planar6r-reach", 0)
+    with pytest.raises(ValueError, match="not batched"):
+        ArmVectorEnv("planar6r-reach", 2, joint_noise=0.01)
+    with pytest.raises(ValueError, match="not batched"):
+        ArmVectorEnv("planar6r-reach", 2, actuation="limited")
+    with pytest.raises(ValueError, match="unknown filter 'qp'"):
+        ArmVectorEnv("planar6r-reach", 2, filter="qp")
+    with pytest.raises(TypeError, match="unknown keyword argument 'u_pluss'"):
+        ArmVectorEnv("planar6r-reach", 2, u_pluss=3)
+
+
+def test_settings_the_batch_does_not_compile_run_robot_by_robot_and_still_agree():
+    """The pinv law has no batched form: the vector env runs one scalar filter per robot (``PerRobot``)."""
+    from smgym.filters.batch import PerRobot
+
+    vec = ArmVectorEnv("planar6r-reach", B, filter="sliding-mode", filter_params={"law": "pinv"}, frame_skip=1)
+    assert isinstance(vec.filter, PerRobot)
+    env = ArmEnv("planar6r-reach", backend="kinematic", frame_skip=1)
+    env.set_filter("sliding-mode", law="pinv")
+    vec.reset(seed=4)
+    env.reset(seed=4)
+    for a in _actions(np.random.default_rng(0), 300, 6):
+        vec.step(a)
+        env.step(a[0])
+    np.testing.assert_allclose(vec.q[0], env.backend.q, atol=1e-12)
+
+
+def test_pybullet_backend_gives_the_process_based_vector_env():
+    env = gym.make_vec("smgym/Planar6R-Reach-v0", num_envs=2, vectorization_mode="vector_entry_point",
+                       backend="pybullet")
+    try:
+        assert isinstance(env.unwrapped, gym.vector.AsyncVectorEnv)
+        obs, _ = env.reset(seed=0)
+        obs, *_ = env.step(env.action_space.sample())
+        assert obs.shape[0] == 2
+    finally:
+        env.close()
