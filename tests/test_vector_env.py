@@ -54,7 +54,7 @@ def _agree(scenario: str, mode: str, steps: int = 1200, **settings) -> dict:
             assert (t, tr) == (term[i], trunc[i]), (k, i)
             assert r == pytest.approx(reward[i], abs=1e-9) and cost == pytest.approx(info["cost"][i], abs=1e-9)
             worst = max(worst, float(np.abs(e.backend.q - vec.q[i]).max()))
-            np.testing.assert_allclose(o, obs[i], atol=1e-6)  # float32
+            np.testing.assert_allclose(o, obs[i], rtol=1e-6, atol=1e-6)  # float32: one ulp apart at most
     return {"worst": worst, "active": active, "resets": resets}
 
 

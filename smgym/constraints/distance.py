@@ -30,7 +30,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .._checks import nonnegative, positive
-from ..robots.chain import KinState, SerialChain
+from ..robots.chain import PARALLEL, KinState, SerialChain
 from .base import Constraint
 from .distance_kernels import (
     BOX,
@@ -39,6 +39,7 @@ from .distance_kernels import (
     distance_bounds,
     distance_rows,
     distance_rows_batch,
+    distance_rows_batch_parallel,
     saturate,
     witness_rate,
 )
@@ -159,7 +160,9 @@ class Distance(Constraint):
         m = 0.5 * (self.d_safe + self.influence)
         self._m, self._w = m, self.influence - m
         self._far = (self.d_safe - 0.5 * (m + self.influence)) / self.scale  # sigma beyond the influence distance
+        self._rowp = np.stack([self.d_safe, m, self._w, self.influence, self.scale, self._far])
         self._todo = np.zeros(len(self.pairs), dtype=np.int64)
+        self._work = np.empty((7, 3))
         self.robot_motions: list | None = None  # per robot of a batch: its moving obstacles' motions (see evaluate)
 
     def _place(self, t: float) -> None:
@@ -186,7 +189,7 @@ class Distance(Constraint):
         self._place(t)
         count = distance_rows(kin.frames, *self._shapes(), self._pose, self._box_lo, self._box_hi, self._kind,
                               self._oseg, self._orad, self._ohalf, self._vel, self._omega, *self._rows_args(), sigma,
-                              grad, dsdt, self._todo)
+                              grad, dsdt, self._todo, self._work)
         if count:
             self._fcl_rows(kin, t, self._todo[:count], sigma, grad, dsdt, self._pose, self._motions)
 
@@ -194,18 +197,17 @@ class Distance(Constraint):
         return self._link_of, self._centre_local, self._link_r, self._seg, self._seg_r, self._round
 
     def _rows_args(self) -> tuple:
-        return (self._is_moving, self._a, self._b, self._obstacle_of, self.d_safe, self._m, self._w, self.influence,
-                self.scale, self._far)
+        return self._is_moving, self._a, self._b, self._obstacle_of, self._rowp
 
     def _evaluate_batch(self, kin: KinState, t: np.ndarray, sigma, grad, dsdt) -> None:
         """B robots (kin with a leading axis, t (B,) s): one compiled loop over them. Their moving obstacles follow
         ``robot_motions`` (one list per robot, in the order of ``moving_obstacles``), or the shared motions at each
         robot's time; the pairs python-fcl must answer are asked robot by robot."""
         B = kin.q.shape[0]
-        pose, vel, omega = self._pose[None], self._vel[None], self._omega[None]
+        pose, vel, omega = (np.broadcast_to(a, (B,) + a.shape) for a in (self._pose, self._vel, self._omega))
         motions = None
         if self._moving:
-            pose, vel, omega = np.repeat(pose, B, 0), np.repeat(vel, B, 0), np.repeat(omega, B, 0)
+            pose, vel, omega = pose.copy(), vel.copy(), omega.copy()
             motions = self.robot_motions
             for r in range(B):
                 own = self._motions if motions is None else _spread(self._motions, self._moving, motions[r])
@@ -214,13 +216,13 @@ class Distance(Constraint):
                     pose[r, j], vel[r, j], omega[r, j] = own[j].pose(tr), own[j].origin_velocity(tr), \
                         own[j].angular_velocity(tr)
         todo, count = np.empty((B, len(self.pairs)), dtype=np.int64), np.empty(B, dtype=np.int64)
-        distance_rows_batch(kin.frames, *self._shapes(), pose, self._box_lo, self._box_hi, self._kind, self._oseg,
-                            self._orad, self._ohalf, vel, omega, *self._rows_args(), sigma, grad, dsdt, todo, count)
+        run = distance_rows_batch_parallel if B >= PARALLEL else distance_rows_batch
+        run(kin.frames, *self._shapes(), pose, self._box_lo, self._box_hi, self._kind, self._oseg, self._orad,
+            self._ohalf, vel, omega, *self._rows_args(), sigma, grad, dsdt, todo, count, np.empty((B, 7, 3)))
         for r in np.flatnonzero(count):
             one = KinState(kin.q[r], kin.frames[r], kin.points[r], kin.jacobians[r])
             own = self._motions if motions is None else _spread(self._motions, self._moving, motions[r])
-            self._fcl_rows(one, float(t[r]), todo[r, :count[r]], sigma[r], grad[r], dsdt[r],
-                           pose[0 if pose.shape[0] == 1 else r], own)
+            self._fcl_rows(one, float(t[r]), todo[r, :count[r]], sigma[r], grad[r], dsdt[r], pose[r], own)
 
     @property
     def moving_obstacles(self) -> list[str]:

@@ -16,9 +16,7 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
-from ..control.kernels import njit
+from ..control.kernels import njit, prange
 from ..geometry.closest import round_box, round_round_into
 
 ROUND, BOX, OTHER = 0, 1, -1
@@ -102,14 +100,16 @@ def _segment(F, f, seg, p, d) -> None:
 
 @njit(cache=True, inline="always")
 def distance_rows(frames, link_of, centre_local, bound_r, seg, seg_r, round_link, pose, box_lo, box_hi, kind,
-                  oseg, orad, ohalf, vel, omega, moving, a, b, obstacle, d_safe, m, w, influence, scale, far,
-                  sigma, grad, dsdt, todo) -> int:
+                  oseg, orad, ohalf, vel, omega, moving, a, b, obstacle, rowp, sigma, grad,
+                  dsdt, todo, work) -> int:
     """sigma (k,), grad (k, n) and dsdt (k,) of every distance row (``smgym.constraints.distance``'s formulas), in
-    place. A row beyond the broad phase's bound or its influence distance is inactive: sigma = far, zero gradient.
+    place; ``rowp`` (6, k) holds the rows' d_safe, m, w, influence, scale and far. A row beyond the broad phase's
+    bound or its influence distance is inactive: sigma = far, zero gradient.
     A row whose shapes are not both round or box (``smgym.geometry.closest``) is left at that and its index
-    written to ``todo``, for python-fcl; returns how many."""
+    written to ``todo``, for python-fcl; returns how many. ``work`` (7, 3) scratch: a row's segments, witnesses and
+    direction."""
     count = 0
-    work = np.empty((7, 3))  # the segments, witnesses and direction of a row
+    d_safe, m, w, influence, scale, far = rowp[0], rowp[1], rowp[2], rowp[3], rowp[4], rowp[5]
     p, dirn, p2, d2, pa, pb, n = work[0], work[1], work[2], work[3], work[4], work[5], work[6]
     for i in range(a.shape[0]):
         sigma[i] = far[i]
@@ -149,15 +149,31 @@ def distance_rows(frames, link_of, centre_local, bound_r, seg, seg_r, round_link
     return count
 
 
+@njit(cache=True, inline="always")
+def _robot(r, frames, link_of, centre_local, bound_r, seg, seg_r, round_link, pose, box_lo, box_hi, kind, oseg, orad,
+           ohalf, vel, omega, moving, a, b, obstacle, rowp, sigma, grad, dsdt, todo, count, work) -> None:
+    count[r] = distance_rows(frames[r], link_of, centre_local, bound_r, seg, seg_r, round_link, pose[r], box_lo, box_hi,
+                             kind, oseg, orad, ohalf, vel[r], omega[r], moving, a, b, obstacle, rowp, sigma[r],
+                             grad[r], dsdt[r], todo[r], work[r])
+
+
 @njit(cache=True)
 def distance_rows_batch(frames, link_of, centre_local, bound_r, seg, seg_r, round_link, pose, box_lo, box_hi, kind,
-                        oseg, orad, ohalf, vel, omega, moving, a, b, obstacle, d_safe, m, w, influence, scale, far,
-                        sigma, grad, dsdt, todo, count) -> None:
+                        oseg, orad, ohalf, vel, omega, moving, a, b, obstacle, rowp, sigma, grad, dsdt, todo, count,
+                        work) -> None:
     """``distance_rows`` for B robots: frames (B, n + 1, 4, 4); the obstacles' pose, vel and omega with a leading
-    axis of B (each robot's own) or 1 (shared); sigma (B, k), grad (B, k, n), dsdt (B, k), todo (B, k) and count
-    (B,) the rows left to python-fcl per robot."""
+    axis of B (each robot's own, or one broadcast to all); sigma (B, k), grad (B, k, n), dsdt (B, k), todo (B, k)
+    and count (B,) the rows left to python-fcl per robot; work (B, 7, 3) scratch."""
     for r in range(frames.shape[0]):
-        o = r if pose.shape[0] > 1 else 0
-        count[r] = distance_rows(frames[r], link_of, centre_local, bound_r, seg, seg_r, round_link, pose[o], box_lo,
-                                 box_hi, kind, oseg, orad, ohalf, vel[o], omega[o], moving, a, b, obstacle, d_safe, m,
-                                 w, influence, scale, far, sigma[r], grad[r], dsdt[r], todo[r])
+        _robot(r, frames, link_of, centre_local, bound_r, seg, seg_r, round_link, pose, box_lo, box_hi, kind, oseg,
+               orad, ohalf, vel, omega, moving, a, b, obstacle, rowp, sigma, grad, dsdt, todo, count, work)
+
+
+@njit(cache=True, parallel=True)
+def distance_rows_batch_parallel(frames, link_of, centre_local, bound_r, seg, seg_r, round_link, pose, box_lo, box_hi,
+                                 kind, oseg, orad, ohalf, vel, omega, moving, a, b, obstacle, rowp, sigma, grad, dsdt,
+                                 todo, count, work) -> None:
+    """``distance_rows_batch`` with the robots shared among the cores."""
+    for r in prange(frames.shape[0]):
+        _robot(r, frames, link_of, centre_local, bound_r, seg, seg_r, round_link, pose, box_lo, box_hi, kind, oseg,
+               orad, ohalf, vel, omega, moving, a, b, obstacle, rowp, sigma, grad, dsdt, todo, count, work)

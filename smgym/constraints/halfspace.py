@@ -47,5 +47,6 @@ class HalfSpace(PointConstraint):
     def evaluate(self, kin, t, sigma, grad, dsdt) -> None:
         points, jac, _, t, sigma, grad, dsdt = batch_views(kin, t, sigma, grad, dsdt)
         disp, vel = self.motion.at(t) if self.motion.moving else (_STILL, _STILL)
-        kernels.half_space(points, jac, self._idx, self.normal, self.offset, disp, vel, self.motion.moving, sigma,
-                           grad, dsdt)  # eqs. (60)-(62)
+        run = kernels.pick(kernels.half_space, kernels.half_space_parallel, len(sigma))
+        run(points, jac, self._idx, self.normal, self.offset, disp, vel, self.motion.moving, sigma, grad,
+            dsdt)  # eqs. (60)-(62)

@@ -65,4 +65,5 @@ class JointRange(Constraint):
 
     def evaluate(self, kin, t, sigma, grad, dsdt) -> None:
         _, _, q, _, sigma, grad, dsdt = batch_views(kin, t, sigma, grad, dsdt)
-        kernels.joint(q, self._cols, self.mid, self._inv, sigma, grad, dsdt)  # eqs. (57), (58), (63)
+        run = kernels.pick(kernels.joint, kernels.joint_parallel, len(sigma))
+        run(q, self._cols, self.mid, self._inv, sigma, grad, dsdt)  # eqs. (57), (58), (63)

@@ -69,8 +69,9 @@ class Sphere(PointConstraint):
     def evaluate(self, kin, t, sigma, grad, dsdt) -> None:
         points, jac, _, t, sigma, grad, dsdt = batch_views(kin, t, sigma, grad, dsdt)
         disp, vel = self.motion.at(t) if self.motion.moving else (_STILL, _STILL)
-        kernels.sphere(points, jac, self._idx, self.center, self._proj, self._inv, self.sign, disp, vel,
-                       self.motion.moving, sigma, grad, dsdt)  # eqs. (55), (56)
+        run = kernels.pick(kernels.sphere, kernels.sphere_parallel, len(sigma))
+        run(points, jac, self._idx, self.center, self._proj, self._inv, self.sign, disp, vel, self.motion.moving,
+            sigma, grad, dsdt)  # eqs. (55), (56)
 
 
 def inside_sphere(points, center, radius, **kw) -> Sphere:

@@ -117,3 +117,39 @@ def task_progress(J, qdot, qdot_cmd, default: float) -> float:
         return default
     rho = num / vv
     return 0.0 if rho < 0.0 else (1.0 if rho > 1.0 else rho)
+
+
+@njit(cache=True)
+def joint_step(q, qdot, vmax, dt, lower, upper, running, q_out, moved, clipped, hits) -> None:
+    """One period of Assumption 1 for B robots (``smgym.control.simulator.euler``): each running robot's velocity
+    ``qdot`` (B, n) rad/s limited to +-``vmax`` (n,) (``clipped`` (B,) says whether that cut it), then Euler, q + dt
+    q_dot, with the position limits ``lower``, ``upper`` (n,) rad as hard stops: a joint that would pass one stops on
+    it and moved at (q_limit - q) / dt (``hits`` (B,) counts them). Writes q_out (B, n) and ``moved`` (B, n), the
+    velocity each joint really moved with; a robot not ``running`` keeps its q and its ``moved`` row."""
+    B, n = q.shape
+    for b in range(B):
+        if not running[b]:
+            for j in range(n):
+                q_out[b, j] = q[b, j]
+            clipped[b] = False
+            hits[b] = 0
+            continue
+        cut = False
+        hit = 0
+        for j in range(n):
+            v = qdot[b, j]
+            if v > vmax[j]:
+                v, cut = vmax[j], True
+            elif v < -vmax[j]:
+                v, cut = -vmax[j], True
+            x = v * dt + q[b, j]  # Euler
+            if x > upper[j]:
+                x, v = upper[j], (upper[j] - q[b, j]) / dt
+                hit += 1
+            elif x < lower[j]:
+                x, v = lower[j], (lower[j] - q[b, j]) / dt
+                hit += 1
+            q_out[b, j] = x
+            moved[b, j] = v
+        clipped[b] = cut
+        hits[b] = hit

@@ -1,31 +1,29 @@
 """The kinematic framework (Assumption 1): the joints follow the command exactly, q_dot = q_dot_d,
-integrated by Euler over one sampling period (``euler``: one arm or B arms, with or without hard stops), and the
-environment's kinematic backend built on it (``KinematicBackend``)."""
+integrated by Euler over one sampling period (``euler``: B arms at once, with their speed limits and hard stops), and
+the environment's kinematic backend built on it (``KinematicBackend``, a batch of one)."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from . import kernels
 
-def euler(q: np.ndarray, qdot: np.ndarray, dt: float, lower: np.ndarray | None = None,
-          upper: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """q + dt q_dot for joint positions ``q`` (..., n) rad and velocities ``qdot`` (..., n) rad/s over ``dt`` s.
 
-    With position limits ``lower``, ``upper`` (n,) rad as hard stops, a joint that would pass its limit stops on it
-    and moved at (q_limit - q) / dt instead. Returns (the new q, the velocity each joint really moved with, the mask
-    of joints that hit a limit, or None when none did); fresh arrays.
-    """
-    nxt = qdot * dt
-    nxt += q
-    if lower is None:
-        return nxt, np.array(qdot, dtype=float), None
-    hit = nxt > upper
-    hit |= nxt < lower
-    if not hit.any():
-        return nxt, np.array(qdot, dtype=float), None
-    np.clip(nxt, lower, upper, out=nxt)
-    moved = np.where(hit, (nxt - q) / dt, qdot)
-    return nxt, moved, hit
+def euler(q: np.ndarray, qdot: np.ndarray, dt: float, lower: np.ndarray, upper: np.ndarray, vmax: np.ndarray,
+          running: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One period of Assumption 1 for B robots: q (B, n) rad and the filter's q_dot (B, n) rad/s, limited to +-vmax
+    (n,), then q + dt q_dot over ``dt`` s with the position limits ``lower``, ``upper`` (n,) rad (+-inf where none) as
+    hard stops: a joint that would pass its limit stops on it and moved at (q_limit - q) / dt instead. Robots not
+    ``running`` (B,) bool stay where they are. Returns fresh arrays: the new q (B, n), the velocity each joint really
+    moved with (B, n; a robot not running keeps 0), whether the speed limit cut each robot's velocity (B,) and how
+    many of its joints hit a limit (B,). Compiled (``smgym.control.kernels.joint_step``)."""
+    B, n = q.shape
+    q_out, moved = np.empty((B, n)), np.zeros((B, n))
+    clipped, hits = np.empty(B, dtype=np.bool_), np.empty(B, dtype=np.int64)
+    if running is None:
+        running = np.ones(B, dtype=np.bool_)
+    kernels.joint_step(q, qdot, vmax, dt, lower, upper, running, q_out, moved, clipped, hits)
+    return q_out, moved, clipped, hits
 
 
 class KinematicBackend:
@@ -47,10 +45,9 @@ class KinematicBackend:
         self.q = np.zeros(self.n)
         self.qdot = np.zeros(self.n)
         self.clamped = 0
-        lo = np.full(self.n, -np.inf) if lower is None else np.asarray(lower, dtype=float)
-        hi = np.full(self.n, np.inf) if upper is None else np.asarray(upper, dtype=float)
-        limited = bool(np.isfinite(lo).any() or np.isfinite(hi).any())
-        self._lo, self._hi = (lo, hi) if limited else (None, None)
+        self._lo = np.full(self.n, -np.inf) if lower is None else np.asarray(lower, dtype=float)
+        self._hi = np.full(self.n, np.inf) if upper is None else np.asarray(upper, dtype=float)
+        self._free = np.full(self.n, np.inf)  # no speed limit here: the loop has applied it
 
     def reset(self, q: np.ndarray, qdot: np.ndarray | None = None) -> None:
         self.q[:] = q
@@ -61,9 +58,10 @@ class KinematicBackend:
         return self.q.copy(), self.qdot.copy()
 
     def apply(self, qdot: np.ndarray) -> None:
-        self.q, self.qdot, hit = euler(self.q, qdot, self.dt, self._lo, self._hi)  # hard stops at the limits
-        if hit is not None:
-            self.clamped += int(np.count_nonzero(hit))
+        q, moved, _, hits = euler(self.q[None], np.asarray(qdot, dtype=float)[None], self.dt, self._lo, self._hi,
+                                  self._free)  # hard stops at the limits
+        self.q, self.qdot = q[0], moved[0]
+        self.clamped += int(hits[0])
 
     def close(self) -> None:
         pass

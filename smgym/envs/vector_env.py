@@ -85,8 +85,7 @@ class ArmVectorEnv(gym.vector.VectorEnv):
         self.kind = one.task.kind
         self.filter: BatchFilter = make_batch_filter(filter, self.scenario, B, **(filter_params or {}))
         lim = self.robot.limits
-        limited = np.isfinite(lim.lower).any() or np.isfinite(lim.upper).any()
-        self._lo, self._hi = (lim.lower, lim.upper) if limited else (None, None)
+        self._lo, self._hi = np.asarray(lim.lower, dtype=float), np.asarray(lim.upper, dtype=float)
         n = self.n
         self.q, self.qdot = np.zeros((B, n)), np.zeros((B, n))
         self.steps = np.zeros(B, dtype=np.int64)
@@ -280,28 +279,29 @@ class ArmVectorEnv(gym.vector.VectorEnv):
             t0 = time.perf_counter_ns()
             qdot, scale = filt(self.state(), qdot_cmd)
             filter_ns += time.perf_counter_ns() - t0
-            if qdot is not qdot_cmd:  # the command itself is within v_max (the action is clipped to [-1, 1])
-                applied = np.clip(qdot, -vmax, vmax)
-                speed_clipped += running & (applied != qdot).any(axis=1)
-                qdot = applied
-            qdot = np.where(running[:, None], qdot, 0.0)
-            q, moved, _ = euler(self.q, qdot, dt, self._lo, self._hi)  # hard stops at the limits
-            self.q = np.where(running[:, None], q, self.q)
-            self.qdot = np.where(running[:, None], moved, self.qdot)
-            self.f_ar = np.where(running, scale, self.f_ar)
+            everyone = running.all()
+            q, moved, clipped, _ = euler(self.q, qdot, dt, self._lo, self._hi, vmax, running)  # v_max, hard stops
+            speed_clipped += clipped
+            if not everyone:
+                np.copyto(moved, self.qdot, where=~running[:, None])
+                scale = np.where(running, scale, self.f_ar)
+            self.q, self.qdot, self.f_ar = q, moved, scale
             if track:
-                lam = np.where(running, controller.advance(self.lam, scale, dt), self.lam)
+                lam = controller.advance(self.lam, scale, dt)
+                if not everyone:
+                    lam = np.where(running, lam, self.lam)
                 end = lam >= task.lambda_end
-                self.lam = np.where(end, task.lambda_end, lam)
+                self.lam = np.minimum(lam, task.lambda_end)
                 self.done |= end
             self.steps += running
             self._evaluate()
-            sigma = self._ev.sigma
-            np.maximum(peak, np.where(running[:, None], sigma, -np.inf), out=peak)
+            sigma = self._ev.sigma if everyone else np.where(running[:, None], self._ev.sigma, -np.inf)
+            np.maximum(peak, sigma, out=peak)
             top = sigma.max(axis=1)
-            hit = running & (top > 0.0)
-            cost += np.where(hit, violation(sigma), 0.0)
-            worst = np.where(hit, np.maximum(worst, top), worst)
+            hit = top > 0.0
+            if hit.any():
+                cost[hit] += violation(sigma[hit])
+                worst[hit] = np.maximum(worst[hit], top[hit])
             running &= ~self.done & (self.steps < self.max_steps)
         self._peak = peak
         return cost, worst, speed_clipped, filter_ns, k

@@ -10,11 +10,10 @@ from ..control.kernels import njit, prange
 
 
 @njit(cache=True, inline="always")
-def _normal_inverse(J, cond, Ginv) -> bool:
-    """(J J^T)^-1 (m <= 3) in closed form into ``Ginv`` (m, m); False when lambda_min / lambda_max may be below
-    ``cond`` (the SVD must decide)."""
+def _normal_inverse(J, cond, G, Ginv) -> bool:
+    """(J J^T)^-1 (m <= 3) in closed form into ``Ginv`` (m, m), through ``G`` (3, 3) scratch; False when
+    lambda_min / lambda_max may be below ``cond`` (the SVD must decide)."""
     m, n = J.shape
-    G = np.zeros((3, 3))
     for r in range(m):
         for c in range(m):
             s = 0.0
@@ -49,35 +48,44 @@ def _normal_inverse(J, cond, Ginv) -> bool:
 
 
 @njit(cache=True, inline="always")
-def _projector(J, cond, out) -> bool:
-    """B = I - J^T (J J^T)^-1 J (n, n) into ``out`` for the task Jacobian J (m, n), m <= 3; False (``out`` untouched)
-    when J is ill-conditioned and the SVD must decide."""
+def _projector(J, cond, out, G, Ginv, K) -> bool:
+    """B = I - J^T (J J^T)^-1 J (n, n) into ``out`` for the task Jacobian J (m, n), m <= 3, through the scratch G,
+    Ginv (3, 3) and K (3, n); False (``out`` untouched) when J is ill-conditioned and the SVD must decide."""
     m, n = J.shape
-    Ginv = np.empty((3, 3))
-    if m > 3 or not _normal_inverse(J, cond, Ginv):
+    if m > 3 or not _normal_inverse(J, cond, G, Ginv):
         return False
-    for r in range(n):
+    for a in range(m):  # K = (J J^T)^-1 J
+        for c in range(n):
+            t = 0.0
+            for k in range(m):
+                t += Ginv[a, k] * J[k, c]
+            K[a, c] = t
+    for r in range(n):  # B = I - J^T K
         for c in range(n):
             s = 0.0
             for a in range(m):
-                t = 0.0
-                for k in range(m):
-                    t += Ginv[a, k] * J[k, c]
-                s += J[a, r] * t
+                s += J[a, r] * K[a, c]
             out[r, c] = (1.0 if r == c else 0.0) - s
     return True
 
 
 @njit(cache=True)
-def projectors(J, cond, out, ok) -> None:
+def projectors(J, cond, out, ok, work) -> None:
     """The null-space projectors (eq. 6) of B task Jacobians J (B, m, n) into ``out`` (B, n, n); ``ok`` (B,) False
-    where J is ill-conditioned (the caller takes the resolver's SVD there)."""
+    where J is ill-conditioned (the caller takes the resolver's SVD there). ``work`` (B, 9, max(3, n)) scratch."""
     for b in range(J.shape[0]):
-        ok[b] = _projector(J[b], cond, out[b])
+        w = work[b]
+        ok[b] = _projector(J[b], cond, out[b], w[0:3], w[3:6], w[6:9])
 
 
 @njit(cache=True, parallel=True)
-def projectors_parallel(J, cond, out, ok) -> None:
+def projectors_parallel(J, cond, out, ok, work) -> None:
     """``projectors`` with the robots shared among the cores."""
     for b in prange(J.shape[0]):
-        ok[b] = _projector(J[b], cond, out[b])
+        w = work[b]
+        ok[b] = _projector(J[b], cond, out[b], w[0:3], w[3:6], w[6:9])
+
+
+def workspace(B: int, n: int) -> np.ndarray:
+    """The scratch ``projectors`` needs for B robots of n joints."""
+    return np.empty((B, 9, max(3, n)))

@@ -28,6 +28,7 @@ class NullSpace:
         self._cond = max(COND, resolver.rcond**2)
         self._out = np.empty((1, self.n, self.n))
         self._ok = np.ones(1, dtype=np.bool_)
+        self._work = kernels.workspace(1, self.n)
         self._J = None
         self._B = None
 
@@ -40,7 +41,7 @@ class NullSpace:
         if self._B is None:
             J = self._J
             if self._fast and J.shape[0] <= 3:
-                kernels.projectors(J[None], self._cond, self._out, self._ok)  # the normal equations
+                kernels.projectors(J[None], self._cond, self._out, self._ok, self._work)  # the normal equations
                 self._B = self._out[0].copy() if self._ok[0] else self.resolver(J).B
             else:
                 self._B = self.resolver(J).B

@@ -44,7 +44,8 @@ class BatchSupervisor:
         names: the constraints' names (N,), for messages.
 
     Attributes (per robot, after ``step``): ``active`` (B, N) bool, ``stop`` (B,) codes (``kernels.STOPS``),
-    ``corrected`` (B,) (B b_SM was added), ``time_scale`` (B,), ``b_sm`` (B, n) rad/s, ``f_ar`` (B,).
+    ``corrected`` (B,) (B b_SM was added), ``time_scale`` (B,), ``b_sm`` (B, n) rad/s, ``f_ar`` (B,), ``phi`` and
+    ``sigma_dot`` (B, N) of eq. (39) with the commanded q_dot, ``u`` (B, n) the switching action u_SM (rad/s).
     """
 
     def __init__(self, K: np.ndarray, n: int, B: int, params: SupervisorParams, *, resolver=None, names=None):
@@ -63,6 +64,7 @@ class BatchSupervisor:
         self._ar_gain = 0.0 if params.alpha_ar is None else params.Ts * params.alpha_ar
         self._floor = 1e-12 * params.u_plus
         self._tol2 = params.transversality_tol**2
+        self._gains = np.array([params.u_plus, self._gain, self._ar_gain, self._floor, self._tol2])
         self.chattering_bound = params.chattering_bound(self.K)  # eq. (51)
         self._block_tol = self.chattering_bound if params.block_sigma is None else np.full(N, params.block_sigma)
         self._guard = np.zeros(0) if params.block_violation is None else params.block_violation * self.chattering_bound
@@ -79,7 +81,10 @@ class BatchSupervisor:
         self.corrected = np.zeros(B, dtype=np.bool_)
         self.time_scale = np.ones(B)
         self._Bm, self._gb = np.zeros((B if self.task else 0, n, n)), np.zeros((B, N, n))
+        self._vec, self._row = np.zeros((B, 2, n)), np.zeros((B, 2, N))  # [B b_SM, u_SM], [phi, sigma_dot]
+        self.u, self.phi, self.sigma_dot = self._vec[:, 1], self._row[:, 0], self._row[:, 1]
         self._ok = np.ones(B, dtype=np.bool_)
+        self._work = resolution_kernels.workspace(B if self.task else 0, n)
 
     def reset(self, mask: np.ndarray | None = None) -> None:
         """Robots ``mask`` (B,) bool (default all) back to b_SM = 0, f_AR = 1, no history."""
@@ -124,14 +129,13 @@ class BatchSupervisor:
         wide = B >= PARALLEL
         if self.task:  # eq. (6): B = I - J^+ J per robot
             (resolution_kernels.projectors_parallel if wide else resolution_kernels.projectors)(
-                J, self._cond, self._Bm, self._ok)
+                J, self._cond, self._Bm, self._ok, self._work)
             for r in np.flatnonzero(~self._ok):
                 self._Bm[r] = self.resolver(J[r]).B
         (kernels.step_parallel if wide else kernels.step)(
-            sigma, grad, dsdt, self._Bm, self.task, qdot_cmd, self.K, self._alpha_K, p.u_plus, self._gain,
-            self._ar_gain, self._floor, self._tol2, p.block_steps, self._block_tol, self._guard, self.b_sm, self._peak,
-            self.f_ar, self._previous, self._count, self.reaching, qdot, self.time_scale, self.active, self.stop,
-            self.corrected, self._gb)
+            sigma, grad, dsdt, self._Bm, self.task, qdot_cmd, self.K, self._alpha_K, self._gains, p.block_steps,
+            self._block_tol, self._guard, self.b_sm, self._peak, self.f_ar, self._previous, self._count, self.reaching,
+            qdot, self.time_scale, self.active, self.stop, self.corrected, self._gb, self._vec, self._row)
         bad = self.stop < 0
         if bad.any():
             self._finite_error(int(np.flatnonzero(bad)[0]), sigma, grad, dsdt, qdot_cmd)

@@ -12,25 +12,30 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from ..control.kernels import njit, prange
 
 STOPS = (None, "repeated", "non-transversal", "violation")
 
 
 @njit(cache=True, inline="always")
-def _step_one(b, sigma, grad, dsdt, Bm, task, qdot_cmd, K, alpha_K, u_plus, gain, ar_gain, b_floor, tol2,
+def _step_one(b, sigma, grad, dsdt, Bm, task, qdot_cmd, K, alpha_K, gains,
               block_steps, block_tol, guard, state_b, peak, f_ar, previous, count, reaching, qdot, scale,
-              active, stop, corrected, gb) -> None:
+              active, stop, corrected, gb, vec_s, row_s) -> None:
     N, n = grad.shape[1], grad.shape[2]
+    u_plus, gain, ar_gain, b_floor, tol2 = gains[0], gains[1], gains[2], gains[3], gains[4]
     f = f_ar[b]
     x = state_b[b]
     out = qdot[b]
     for j in range(n):
         out[j] = f * qdot_cmd[b, j]
     have_Bb = peak[b] != 0.0
-    Bb = np.zeros(n)
+    Bb = vec_s[b, 0]
+    u = vec_s[b, 1]
+    phi = row_s[b, 0]
+    sdot = row_s[b, 1]
+    for j in range(n):
+        Bb[j] = 0.0
+        u[j] = 0.0
     if have_Bb:  # eq. (6) with b = b_c + b_SM (38), the task scaled by f_AR (Sec. 4.3)
         if task:
             for r in range(n):
@@ -44,8 +49,6 @@ def _step_one(b, sigma, grad, dsdt, Bm, task, qdot_cmd, K, alpha_K, u_plus, gain
         for j in range(n):
             out[j] += Bb[j]
     phi_max = -math.inf
-    sdot = np.empty(N)
-    phi = np.empty(N)
     for i in range(N):  # eq. (39)
         r = dsdt[b, i]
         for j in range(n):
@@ -67,7 +70,6 @@ def _step_one(b, sigma, grad, dsdt, Bm, task, qdot_cmd, K, alpha_K, u_plus, gain
     act = active[b]
     for i in range(N):
         act[i] = False
-    u = np.zeros(n)
     have_u = False
     if code == 0 and (phi_max > 0.0 or over):
         last = -1
@@ -164,22 +166,22 @@ def _step_one(b, sigma, grad, dsdt, Bm, task, qdot_cmd, K, alpha_K, u_plus, gain
 
 
 @njit(cache=True)
-def step(sigma, grad, dsdt, Bm, task, qdot_cmd, K, alpha_K, u_plus, gain, ar_gain, b_floor, tol2, block_steps,
+def step(sigma, grad, dsdt, Bm, task, qdot_cmd, K, alpha_K, gains, block_steps,
          block_tol, guard, state_b, peak, f_ar, previous, count, reaching, qdot, scale, active, stop,
-         corrected, gb) -> None:
+         corrected, gb, vec_s, row_s) -> None:
     """One sample for every robot (``_step_one``), one after the other."""
     for b in range(sigma.shape[0]):
-        _step_one(b, sigma, grad, dsdt, Bm, task, qdot_cmd, K, alpha_K, u_plus, gain, ar_gain, b_floor, tol2,
+        _step_one(b, sigma, grad, dsdt, Bm, task, qdot_cmd, K, alpha_K, gains,
                   block_steps, block_tol, guard, state_b, peak, f_ar, previous, count, reaching, qdot,
-                  scale, active, stop, corrected, gb)
+                  scale, active, stop, corrected, gb, vec_s, row_s)
 
 
 @njit(cache=True, parallel=True)
-def step_parallel(sigma, grad, dsdt, Bm, task, qdot_cmd, K, alpha_K, u_plus, gain, ar_gain, b_floor, tol2,
+def step_parallel(sigma, grad, dsdt, Bm, task, qdot_cmd, K, alpha_K, gains,
                   block_steps, block_tol, guard, state_b, peak, f_ar, previous, count, reaching, qdot,
-                  scale, active, stop, corrected, gb) -> None:
+                  scale, active, stop, corrected, gb, vec_s, row_s) -> None:
     """``step`` with the robots shared among the cores."""
     for b in prange(sigma.shape[0]):
-        _step_one(b, sigma, grad, dsdt, Bm, task, qdot_cmd, K, alpha_K, u_plus, gain, ar_gain, b_floor, tol2,
+        _step_one(b, sigma, grad, dsdt, Bm, task, qdot_cmd, K, alpha_K, gains,
                   block_steps, block_tol, guard, state_b, peak, f_ar, previous, count, reaching, qdot,
-                  scale, active, stop, corrected, gb)
+                  scale, active, stop, corrected, gb, vec_s, row_s)
