@@ -64,11 +64,12 @@ class BatchSupervisor:
         self._ar_gain = 0.0 if params.alpha_ar is None else params.Ts * params.alpha_ar
         self._floor = 1e-12 * params.u_plus
         self._tol2 = params.transversality_tol**2
-        self._gains = np.array([params.u_plus, self._gain, self._ar_gain, self._floor, self._tol2])
+        self._gains = np.array([params.u_plus, self._gain, self._ar_gain, self._floor, self._tol2, 0.0,
+                                params.block_steps], dtype=float)
         self.chattering_bound = params.chattering_bound(self.K)  # eq. (51)
         self._block_tol = self.chattering_bound if params.block_sigma is None else np.full(N, params.block_sigma)
         self._guard = np.zeros(0) if params.block_violation is None else params.block_violation * self.chattering_bound
-        self._cond = max(COND, resolver.rcond**2) if self.task else 0.0
+        self._gains[5] = max(COND, resolver.rcond**2) if self.task else 0.0
         B, n = self.B, self.n
         self.b_sm = np.zeros((B, n))
         self._peak = np.zeros(B)
@@ -83,8 +84,9 @@ class BatchSupervisor:
         self._Bm, self._gb = np.zeros((B if self.task else 0, n, n)), np.zeros((B, N, n))
         self._vec, self._row = np.zeros((B, 2, n)), np.zeros((B, 2, N))  # [B b_SM, u_SM], [phi, sigma_dot]
         self.u, self.phi, self.sigma_dot = self._vec[:, 1], self._row[:, 0], self._row[:, 1]
-        self._ok = np.ones(B, dtype=np.bool_)
+        self._proj = np.zeros(B, dtype=np.int8)
         self._work = resolution_kernels.workspace(B if self.task else 0, n)
+        self._none_J = np.zeros((0, 0, n))
 
     def reset(self, mask: np.ndarray | None = None) -> None:
         """Robots ``mask`` (B,) bool (default all) back to b_SM = 0, f_AR = 1, no history."""
@@ -125,17 +127,23 @@ class BatchSupervisor:
             raise ValueError(f"task mode needs the task Jacobians J (B, m, n) = ({B}, m, {n}), got "
                              f"{None if J is None else J.shape}")
         qdot = np.empty((B, n))
-        p = self.params
         wide = B >= PARALLEL
-        if self.task:  # eq. (6): B = I - J^+ J per robot
-            (resolution_kernels.projectors_parallel if wide else resolution_kernels.projectors)(
-                J, self._cond, self._Bm, self._ok, self._work)
-            for r in np.flatnonzero(~self._ok):
+        run = kernels.step_parallel if wide else kernels.step
+        proj = self._proj
+        proj[:] = 0
+        Jb = self._none_J if J is None else J
+        args = (sigma, grad, dsdt, Jb, self._Bm, proj, self._work, self.task, qdot_cmd, self.K, self._alpha_K,
+                self._gains, self._block_tol, self._guard, self.b_sm, self._peak, self.f_ar, self._previous,
+                self._count, self.reaching, qdot, self.time_scale, self.active, self.stop, self.corrected, self._gb,
+                self._vec, self._row)
+        run(*args)
+        redo = proj == 2
+        if redo.any():  # J too ill-conditioned for the normal equations: B from the resolver's SVD (eqs. 5-8)
+            proj[:] = 3
+            proj[redo] = 1
+            for r in np.flatnonzero(redo):
                 self._Bm[r] = self.resolver(J[r]).B
-        (kernels.step_parallel if wide else kernels.step)(
-            sigma, grad, dsdt, self._Bm, self.task, qdot_cmd, self.K, self._alpha_K, self._gains, p.block_steps,
-            self._block_tol, self._guard, self.b_sm, self._peak, self.f_ar, self._previous, self._count, self.reaching,
-            qdot, self.time_scale, self.active, self.stop, self.corrected, self._gb, self._vec, self._row)
+            run(*args)
         bad = self.stop < 0
         if bad.any():
             self._finite_error(int(np.flatnonzero(bad)[0]), sigma, grad, dsdt, qdot_cmd)

@@ -3,7 +3,8 @@
 One sample per robot, as ``SlidingModeSupervisor.step`` takes it with the transpose law (eq. 36), ideal joints
 (Assumption 1), the guard of ``block_violation`` and both blocking detectors (Sec. 4.4); each robot has its own
 active set, its own filter state b_SM and its own f_AR. The task's null-space projector B = I - J^+ J (eq. 6) is
-given per robot (``smgym.resolution.kernels.projectors``).
+made per robot in the samples that need it (b_SM not yet 0, or a constraint active), from the normal equations
+(``smgym.resolution.kernels``); a J too ill-conditioned for them is left to the caller, which gives the resolver's.
 
 Stop codes: 0 none, 1 "repeated", 2 "non-transversal", 3 "violation" (``STOPS``).
 """
@@ -13,16 +14,33 @@ from __future__ import annotations
 import math
 
 from ..control.kernels import njit, prange
+from ..resolution.kernels import _projector
 
 STOPS = (None, "repeated", "non-transversal", "violation")
 
 
 @njit(cache=True, inline="always")
-def _step_one(b, sigma, grad, dsdt, Bm, task, qdot_cmd, K, alpha_K, gains,
-              block_steps, block_tol, guard, state_b, peak, f_ar, previous, count, reaching, qdot, scale,
-              active, stop, corrected, gb, vec_s, row_s) -> None:
+def _projector_of(b, J, Bm, proj, cond, pw) -> bool:
+    """Robot b's null-space projector B (eq. 6) in Bm[b], made once per sample when first needed: True when it is
+    there; False when J is too ill-conditioned for the normal equations (proj[b] = 2: the caller gives the SVD's)."""
+    if proj[b] == 1 or proj[b] == 4:  # given by the caller, or made earlier in this sample
+        return True
+    w = pw[b]
+    if _projector(J[b], cond, Bm[b], w[0:3], w[3:6], w[6:9]):
+        proj[b] = 4
+        return True
+    proj[b] = 2
+    return False
+
+
+@njit(cache=True, inline="always")
+def _step_one(b, sigma, grad, dsdt, J, Bm, proj, pw, task, qdot_cmd, K, alpha_K, gains, block_tol, guard, state_b,
+              peak, f_ar, previous, count, reaching, qdot, scale, active, stop, corrected, gb, vec_s, row_s) -> None:
+    if proj[b] == 3:  # not in this pass
+        return
     N, n = grad.shape[1], grad.shape[2]
     u_plus, gain, ar_gain, b_floor, tol2 = gains[0], gains[1], gains[2], gains[3], gains[4]
+    cond, block_steps = gains[5], gains[6]
     f = f_ar[b]
     x = state_b[b]
     out = qdot[b]
@@ -38,6 +56,8 @@ def _step_one(b, sigma, grad, dsdt, Bm, task, qdot_cmd, K, alpha_K, gains,
         u[j] = 0.0
     if have_Bb:  # eq. (6) with b = b_c + b_SM (38), the task scaled by f_AR (Sec. 4.3)
         if task:
+            if not _projector_of(b, J, Bm, proj, cond, pw):
+                return  # (nothing of the robot's state changed yet: the caller runs it again with the SVD's B)
             for r in range(n):
                 s = 0.0
                 for c in range(n):
@@ -72,6 +92,8 @@ def _step_one(b, sigma, grad, dsdt, Bm, task, qdot_cmd, K, alpha_K, gains,
         act[i] = False
     have_u = False
     if code == 0 and (phi_max > 0.0 or over):
+        if task and not _projector_of(b, J, Bm, proj, cond, pw):
+            return
         last = -1
         nt_stop = False
         for i in range(N):
@@ -166,22 +188,23 @@ def _step_one(b, sigma, grad, dsdt, Bm, task, qdot_cmd, K, alpha_K, gains,
 
 
 @njit(cache=True)
-def step(sigma, grad, dsdt, Bm, task, qdot_cmd, K, alpha_K, gains, block_steps,
-         block_tol, guard, state_b, peak, f_ar, previous, count, reaching, qdot, scale, active, stop,
-         corrected, gb, vec_s, row_s) -> None:
-    """One sample for every robot (``_step_one``), one after the other."""
+def step(sigma, grad, dsdt, J, Bm, proj, pw, task, qdot_cmd, K, alpha_K, gains, block_tol, guard, state_b, peak, f_ar,
+         previous, count, reaching, qdot, scale, active, stop, corrected, gb, vec_s, row_s) -> None:
+    """One sample for every robot (``_step_one``), one after the other. ``proj`` (B,) int8: 0 make B when needed, 1
+    B given in Bm, 3 skip the robot; on return 2 where J needs the SVD (the robot was not stepped), 4 where B was made.
+    ``gains`` = [u_plus, Ts alpha, Ts alpha_AR, b_SM floor, transversality_tol^2, cond, block_steps]."""
     for b in range(sigma.shape[0]):
-        _step_one(b, sigma, grad, dsdt, Bm, task, qdot_cmd, K, alpha_K, gains,
-                  block_steps, block_tol, guard, state_b, peak, f_ar, previous, count, reaching, qdot,
-                  scale, active, stop, corrected, gb, vec_s, row_s)
+        _step_one(b, sigma, grad, dsdt, J, Bm, proj, pw, task, qdot_cmd, K, alpha_K, gains, block_tol, guard,
+                  state_b, peak, f_ar, previous, count, reaching, qdot, scale, active, stop, corrected, gb, vec_s,
+                  row_s)
 
 
 @njit(cache=True, parallel=True)
-def step_parallel(sigma, grad, dsdt, Bm, task, qdot_cmd, K, alpha_K, gains,
-                  block_steps, block_tol, guard, state_b, peak, f_ar, previous, count, reaching, qdot,
-                  scale, active, stop, corrected, gb, vec_s, row_s) -> None:
+def step_parallel(sigma, grad, dsdt, J, Bm, proj, pw, task, qdot_cmd, K, alpha_K, gains, block_tol, guard, state_b,
+                  peak, f_ar, previous, count, reaching, qdot, scale, active, stop, corrected, gb, vec_s,
+                  row_s) -> None:
     """``step`` with the robots shared among the cores."""
     for b in prange(sigma.shape[0]):
-        _step_one(b, sigma, grad, dsdt, Bm, task, qdot_cmd, K, alpha_K, gains,
-                  block_steps, block_tol, guard, state_b, peak, f_ar, previous, count, reaching, qdot,
-                  scale, active, stop, corrected, gb, vec_s, row_s)
+        _step_one(b, sigma, grad, dsdt, J, Bm, proj, pw, task, qdot_cmd, K, alpha_K, gains, block_tol, guard,
+                  state_b, peak, f_ar, previous, count, reaching, qdot, scale, active, stop, corrected, gb, vec_s,
+                  row_s)
