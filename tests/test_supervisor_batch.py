@@ -42,8 +42,8 @@ def test_the_batch_takes_every_robot_s_sample_as_the_scalar_supervisor(mode):
     active = stops = 0
     for k in range(300):
         sigma, grad, dsdt, J, cmd = _inputs(rng, N, n, m)
-        for s in one:
-            s._checked = True  # (the environment checks the initial state at reset)
+        if k == 0:  # start inside every constraint (the scalar supervisor checks the first state)
+            sigma = -np.abs(sigma) - 1e-3
         qdot = batch.step(sigma, grad, dsdt, J if mode == "task" else None, cmd)
         for r, s in enumerate(one):
             null.update(J[r])

@@ -16,7 +16,8 @@ from ..robots.chain import KinState
 
 
 class ArmState:
-    """The arm at one control step. Shapes: n joints, m task coordinates, N constraints.
+    """The arm at one control step. Shapes: n joints, m task coordinates, N constraints (for B robots at once,
+    ``smgym.filters.batch``, every array has a leading robot axis B and ``t`` is (B,)).
 
     Attributes:
         q: joint positions (n,) rad.

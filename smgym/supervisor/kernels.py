@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 
 from ..control.kernels import njit, prange
-from ..resolution.kernels import _projector
+from ..resolution.kernels import projector
 
 STOPS = (None, "repeated", "non-transversal", "violation")
 
@@ -25,8 +25,7 @@ def _projector_of(b, J, Bm, proj, cond, pw) -> bool:
     there; False when J is too ill-conditioned for the normal equations (proj[b] = 2: the caller gives the SVD's)."""
     if proj[b] == 1 or proj[b] == 4:  # given by the caller, or made earlier in this sample
         return True
-    w = pw[b]
-    if _projector(J[b], cond, Bm[b], w[0:3], w[3:6], w[6:9]):
+    if projector(J, b, cond, Bm, pw):
         proj[b] = 4
         return True
     proj[b] = 2
@@ -42,18 +41,12 @@ def _step_one(b, sigma, grad, dsdt, J, Bm, proj, pw, task, qdot_cmd, K, alpha_K,
     u_plus, gain, ar_gain, b_floor, tol2 = gains[0], gains[1], gains[2], gains[3], gains[4]
     cond, block_steps = gains[5], gains[6]
     f = f_ar[b]
-    x = state_b[b]
-    out = qdot[b]
     for j in range(n):
-        out[j] = f * qdot_cmd[b, j]
+        qdot[b, j] = f * qdot_cmd[b, j]
     have_Bb = peak[b] != 0.0
-    Bb = vec_s[b, 0]
-    u = vec_s[b, 1]
-    phi = row_s[b, 0]
-    sdot = row_s[b, 1]
     for j in range(n):
-        Bb[j] = 0.0
-        u[j] = 0.0
+        vec_s[b, 0, j] = 0.0
+        vec_s[b, 1, j] = 0.0
     if have_Bb:  # eq. (6) with b = b_c + b_SM (38), the task scaled by f_AR (Sec. 4.3)
         if task:
             if not _projector_of(b, J, Bm, proj, cond, pw):
@@ -61,21 +54,21 @@ def _step_one(b, sigma, grad, dsdt, J, Bm, proj, pw, task, qdot_cmd, K, alpha_K,
             for r in range(n):
                 s = 0.0
                 for c in range(n):
-                    s += Bm[b, r, c] * x[c]
-                Bb[r] = s
+                    s += Bm[b, r, c] * state_b[b, c]
+                vec_s[b, 0, r] = s
         else:
             for j in range(n):
-                Bb[j] = x[j]
+                vec_s[b, 0, j] = state_b[b, j]
         for j in range(n):
-            out[j] += Bb[j]
+            qdot[b, j] += vec_s[b, 0, j]
     phi_max = -math.inf
     for i in range(N):  # eq. (39)
         r = dsdt[b, i]
         for j in range(n):
-            r += grad[b, i, j] * out[j]
-        sdot[i] = r
+            r += grad[b, i, j] * qdot[b, j]
+        row_s[b, 1, i] = r
         p = K[i] * r + sigma[b, i]
-        phi[i] = p
+        row_s[b, 0, i] = p
         if p > phi_max or p != p:
             phi_max = p
     code = 0
@@ -87,9 +80,8 @@ def _step_one(b, sigma, grad, dsdt, J, Bm, proj, pw, task, qdot_cmd, K, alpha_K,
             if sigma[b, i] > guard[i]:
                 over = True
     h = 0
-    act = active[b]
     for i in range(N):
-        act[i] = False
+        active[b, i] = False
     have_u = False
     if code == 0 and (phi_max > 0.0 or over):
         if task and not _projector_of(b, J, Bm, proj, cond, pw):
@@ -97,11 +89,10 @@ def _step_one(b, sigma, grad, dsdt, J, Bm, proj, pw, task, qdot_cmd, K, alpha_K,
         last = -1
         nt_stop = False
         for i in range(N):
-            cand = phi[i] > 0.0 or (over and sigma[b, i] > guard[i])
+            cand = row_s[b, 0, i] > 0.0 or (over and sigma[b, i] > guard[i])
             if not cand:
                 continue
             rn2 = 0.0
-            g = gb[b, i]
             for c in range(n):
                 s = 0.0
                 if task:
@@ -109,51 +100,49 @@ def _step_one(b, sigma, grad, dsdt, J, Bm, proj, pw, task, qdot_cmd, K, alpha_K,
                         s += grad[b, i, k] * Bm[b, k, c]
                 else:
                     s = grad[b, i, c]
-                g[c] = s
+                gb[b, i, c] = s
                 rn2 += s * s
             if rn2 < tol2:  # eq. (44) fails: unsupervised; Sec. 4.4's non-transversal block
-                if sigma[b, i] > block_tol[i] and sdot[i] > 0.0:
+                if sigma[b, i] > block_tol[i] and row_s[b, 1, i] > 0.0:
                     nt_stop = True
                 continue
-            act[i] = True
+            active[b, i] = True
             h += 1
             last = i
         if nt_stop:
             code = 2
         if over and code == 0:
             for i in range(N):
-                if act[i] and sigma[b, i] > guard[i] and sdot[i] > 0.0:
+                if active[b, i] and sigma[b, i] > guard[i] and row_s[b, 1, i] > 0.0:
                     code = 3  # a transversal constraint beyond the guard, still driven out
                     break
         if h == 1:  # eqs. (36), (35), (25) all give d = -L (eq. 22)
-            g = gb[b, last]
             sv = 0.0
             for c in range(n):
-                sv += g[c] * g[c]
+                sv += gb[b, last, c] * gb[b, last, c]
             w = -u_plus / math.sqrt(sv)
             for c in range(n):
-                u[c] = w * g[c]
+                vec_s[b, 1, c] = w * gb[b, last, c]
             have_u = True
         elif h > 1:  # eq. (36): d = -L^T 1, L = diag(alpha K) nabla sigma^T B (eq. 42)
             for i in range(N):
-                if act[i]:
+                if active[b, i]:
                     for c in range(n):
-                        u[c] -= alpha_K[i] * gb[b, i, c]
+                        vec_s[b, 1, c] -= alpha_K[i] * gb[b, i, c]
             norm = 0.0
             for c in range(n):
-                norm += u[c] * u[c]
+                norm += vec_s[b, 1, c] * vec_s[b, 1, c]
             norm = math.sqrt(norm)
             if norm > 0.0:
                 for c in range(n):
-                    u[c] *= u_plus / norm
+                    vec_s[b, 1, c] *= u_plus / norm
                 have_u = True
     # Sec. 4.3: u_AR = 0 when some supervised constraint is unfulfilled now and at the previous sample
     repeated = False
-    prev = previous[b]
     for i in range(N):
-        if act[i] and prev[i]:
+        if active[b, i] and previous[b, i]:
             repeated = True
-        prev[i] = act[i]
+        previous[b, i] = active[b, i]
     if ar_gain > 0.0:
         f_ar[b] = f + ar_gain * ((0.0 if repeated else 1.0) - f)
     if reaching[b] and h == 0:
@@ -163,24 +152,24 @@ def _step_one(b, sigma, grad, dsdt, J, Bm, proj, pw, task, qdot_cmd, K, alpha_K,
         code = 1
     if code == 2:  # Sec. 4.4: nothing in the null space helps; stop the arm
         for j in range(n):
-            out[j] = 0.0
+            qdot[b, j] = 0.0
         have_u = False
     elif code > 0:  # Sec. 4.4: stop the task, keep the correction
         for j in range(n):
-            out[j] = Bb[j]
+            qdot[b, j] = vec_s[b, 0, j]
     if have_u:  # eq. (40)
         for j in range(n):
-            x[j] += gain * (u[j] - x[j])
+            state_b[b, j] += gain * (vec_s[b, 1, j] - state_b[b, j])
         peak[b] = math.inf
     elif peak[b] != 0.0:  # eq. (40) with u = 0; below the floor b_SM becomes exactly 0
         top = 0.0
         for j in range(n):
-            x[j] *= 1.0 - gain
-            top = max(top, abs(x[j]))
+            state_b[b, j] *= 1.0 - gain
+            top = max(top, abs(state_b[b, j]))
         peak[b] = top if peak[b] == math.inf else peak[b] * (1.0 - gain)
         if 0.0 < peak[b] < b_floor:
             for j in range(n):
-                x[j] = 0.0
+                state_b[b, j] = 0.0
             peak[b] = 0.0
     stop[b] = code
     corrected[b] = have_Bb
