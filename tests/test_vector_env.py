@@ -150,20 +150,27 @@ def test_bad_input_is_refused_with_the_value_named():
         ArmVectorEnv("planar6r-reach", 2, u_pluss=3)
 
 
-def test_settings_the_batch_does_not_compile_run_robot_by_robot_and_still_agree():
-    """The pinv law has no batched form: the vector env runs one scalar filter per robot (``PerRobot``)."""
+@pytest.mark.parametrize("filt, params", [("sliding-mode", {"law": "pinv"}), ("cbf-qp", {})], ids=["pinv", "cbf-qp"])
+def test_filters_the_batch_does_not_compile_run_robot_by_robot_and_still_agree(filt, params):
+    """The pinv law has no batched form and the CBF-QP solves one QP per robot: the vector env runs one scalar filter
+    per robot (``PerRobot``), and every robot follows its scalar env."""
     from smgym.filters.batch import PerRobot
 
-    vec = ArmVectorEnv("planar6r-reach", B, filter="sliding-mode", filter_params={"law": "pinv"}, frame_skip=1)
+    vec = ArmVectorEnv("planar6r-reach", B, filter=filt, filter_params=params, frame_skip=1)
     assert isinstance(vec.filter, PerRobot)
-    env = ArmEnv("planar6r-reach", backend="kinematic", frame_skip=1)
-    env.set_filter("sliding-mode", law="pinv")
+    envs = [ArmEnv("planar6r-reach", backend="kinematic", frame_skip=1) for _ in range(B)]
+    for e in envs:
+        e.set_filter(filt, **params)
     vec.reset(seed=4)
-    env.reset(seed=4)
+    for i, e in enumerate(envs):
+        e.reset(seed=4 + i)
     for a in _actions(np.random.default_rng(0), 300, 6):
         vec.step(a)
-        env.step(a[0])
-    np.testing.assert_allclose(vec.q[0], env.backend.q, atol=1e-12)
+        for i, e in enumerate(envs):
+            e.step(a[i])
+    for i, e in enumerate(envs):
+        np.testing.assert_allclose(vec.q[i], e.backend.q, atol=1e-12)
+    assert vec.filter.interventions.sum() >= 150  # the filters acted: measured 523 (pinv) and 453 (CBF-QP) periods
 
 
 def test_pybullet_backend_gives_the_process_based_vector_env():
