@@ -1,6 +1,7 @@
 """The sliding-mode supervisor (Sections 3-4): switching law, filter, auto-regulation, blocking."""
 
 from .autoregulation import AutoRegulation
+from .batch import BatchSupervisor
 from .blocking import Blocking
 from .laws import MinNormQP, make_law, pinv, transpose
 from .lowpass import LowPass
@@ -16,6 +17,7 @@ __all__ = [
     "YIELD_TOL",
     "VARIANTS",
     "AutoRegulation",
+    "BatchSupervisor",
     "Blocking",
     "InitialStateError",
     "LowPass",
