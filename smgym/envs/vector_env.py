@@ -220,11 +220,10 @@ class ArmVectorEnv(gym.vector.VectorEnv):
             self._reset_robots(restart)
             self._evaluate()
             self.filter.check_start(self.state(), restart)
-        out = (a < -1.0) | (a > 1.0)
-        clipped = out.sum(axis=1)
-        a = np.clip(a, -1.0, 1.0)
+        clipped = ((a < -1.0) | (a > 1.0)).sum(axis=1)
+        clipped[restart] = 0
         self._action_clipped_total += clipped
-        qdot_cmd = a * self.v_max
+        qdot_cmd = np.clip(a, -1.0, 1.0) * self.v_max
         qdot_cmd[restart] = 0.0
         cost, worst, speed_clipped, filter_ns, k = self._control(qdot_cmd, ~restart)
         self.periods = k
@@ -236,7 +235,6 @@ class ArmVectorEnv(gym.vector.VectorEnv):
         truncated = (self.steps >= self.max_steps) & ~terminated
         reward = -error
         terminated[restart], truncated[restart], reward[restart] = False, False, 0.0
-        clipped[restart] = 0
         info = self._info(cost / np.maximum(k, 1), worst, clipped, speed_clipped, filter_ns / max(int(k.max()), 1),
                           error=error)
         if self.kind == "reach":
