@@ -142,8 +142,8 @@ def test_bad_input_is_refused_with_the_value_named():
         ArmVectorEnv("planar6r-reach", 0)
     with pytest.raises(ValueError, match="not batched"):
         ArmVectorEnv("planar6r-reach", 2, joint_noise=0.01)
-    with pytest.raises(ValueError, match="not batched"):
-        ArmVectorEnv("planar6r-reach", 2, actuation="limited")
+    with pytest.raises(ValueError, match="unknown actuation 'rated'"):
+        ArmVectorEnv("planar6r-reach", 2, actuation="rated")
     with pytest.raises(ValueError, match="unknown filter 'qp'"):
         ArmVectorEnv("planar6r-reach", 2, filter="qp")
     with pytest.raises(TypeError, match="unknown keyword argument 'u_pluss'"):
@@ -171,6 +171,38 @@ def test_filters_the_batch_does_not_compile_run_robot_by_robot_and_still_agree(f
     for i, e in enumerate(envs):
         np.testing.assert_allclose(vec.q[i], e.backend.q, atol=1e-12)
     assert vec.filter.interventions.sum() >= 150  # the filters acted: measured 523 (pinv) and 453 (CBF-QP) periods
+
+
+@pytest.mark.parametrize("filt", ["none", "sliding-mode"])
+def test_rate_limited_joints_follow_the_scalar_environment(filt):
+    """actuation="limited": the velocity interface for B robots between the filter and the joints, and the
+    sliding-mode filter that knows the limits (braking-aware, robot by robot), as in ``ArmEnv``. Unfiltered, the
+    interface cuts the random commands' jumps; filtered, the output is already within reach and the filter acts."""
+    kw = {"filter": filt, "frame_skip": 1, "actuation": "limited", "t_max": 0.4}
+    vec = ArmVectorEnv("planar6r-reach", B, **kw)
+    envs = [ArmEnv("planar6r-reach", backend="kinematic", **kw) for _ in range(B)]
+    vec.reset(seed=2)
+    for i, e in enumerate(envs):
+        e.reset(seed=2 + i)
+    ended, limited = [False] * B, 0
+    for a in _actions(np.random.default_rng(1), 1000, 6):
+        _, _, term, trunc, info = vec.step(a)
+        for i, e in enumerate(envs):
+            if ended[i]:
+                e.reset()
+                ended[i] = False
+                continue
+            _, _, t, tr, inf = e.step(a[i])
+            ended[i] = t or tr
+            assert inf["rate_limited"] == info["rate_limited"][i]
+            limited += inf["rate_limited"]
+            np.testing.assert_allclose(vec.q[i], e.backend.q, atol=1e-12)
+    if filt == "none":
+        assert limited >= 1000, limited  # the interface cut commands: measured 2,994 robot-periods of 3,000
+    else:
+        # the filter acted in every period of the last episodes (it slows the task to the rate-limited output):
+        # measured 198 per robot
+        assert vec.filter.interventions.sum() >= 200, vec.filter.interventions
 
 
 def test_pybullet_backend_gives_the_process_based_vector_env():

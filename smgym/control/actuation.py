@@ -29,6 +29,8 @@ class RateLimiter:
         velocity: speed limits v_max (n,) rad/s.
         acceleration: acceleration limits a_max (n,) rad/s^2 (finite, > 0).
         dt: control period (s).
+        robots: None for one arm, or B: the interface of B arms at once (``last`` (B, n), ``limited`` (B,); ``box``,
+            ``reachable``, ``apply`` and ``reset`` take the leading robot axis, the filters' methods do not).
 
     Attributes:
         last: the velocity applied in the last period (n,) rad/s.
@@ -36,7 +38,7 @@ class RateLimiter:
         limited: periods since the reset in which some joint's command was cut.
     """
 
-    def __init__(self, velocity: np.ndarray, acceleration: np.ndarray, dt: float):
+    def __init__(self, velocity: np.ndarray, acceleration: np.ndarray, dt: float, robots: int | None = None):
         self.vmax = np.asarray(velocity, dtype=float)
         self.acceleration = np.asarray(acceleration, dtype=float)
         n = self.vmax.size
@@ -46,18 +48,27 @@ class RateLimiter:
                              f"{self.acceleration.tolist()}; set [robot] acceleration in the scenario")
         self.dt = float(dt)
         self.step = self.acceleration * self.dt  # rad/s per period
-        self.last = np.zeros(n)
-        self.actual = np.zeros(n)
-        self._lo, self._hi, self._ahead = np.empty(n), np.empty(n), np.empty(0)
+        self.robots = robots
+        shape = (n,) if robots is None else (int(robots), n)
+        self.last = np.zeros(shape)
+        self.actual = np.zeros(shape)
+        self._lo, self._hi, self._ahead = np.empty(shape), np.empty(shape), np.empty(0)
         self._inv_step = 1.0 / self.step
         self._neg_vmax = -self.vmax
         self._half_over_a = 0.5 / self.acceleration
         self._share, self._coef_share = 1.0, self._half_over_a
-        self.limited = 0
+        self.limited = 0 if robots is None else np.zeros(int(robots), dtype=np.int64)
         self.scale = 1.0
 
-    def reset(self, qdot: np.ndarray | None = None) -> None:
-        """Start from rest, or from the measured velocity ``qdot`` (n,) rad/s."""
+    def reset(self, qdot: np.ndarray | None = None, mask: np.ndarray | None = None) -> None:
+        """Start from rest, or from the measured velocity ``qdot`` (n,) rad/s; for a limiter of B robots, the robots
+        ``mask`` (B,) bool (default all)."""
+        if self.robots is not None:
+            m = slice(None) if mask is None else mask
+            self.last[m] = 0.0 if qdot is None else qdot
+            self.actual[m] = self.last[m]
+            self.limited[m] = 0
+            return
         self.last[:] = 0.0 if qdot is None else qdot
         self.actual = self.last.copy()
         self.limited = 0
@@ -86,9 +97,12 @@ class RateLimiter:
         return np.minimum(out, hi, out=out)
 
     def apply(self, qdot: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """Limit the command ``qdot`` (n,) rad/s, commit it as this period's velocity and return it."""
+        """Limit the command ``qdot`` (n,) rad/s (or (B, n) for B robots), commit it as this period's velocity and
+        return it."""
         v = self.reachable(qdot, out=out)
-        if v.tobytes() != np.asarray(qdot, dtype=float).tobytes():
+        if self.robots is not None:
+            self.limited += (v != qdot).any(axis=1)
+        elif v.tobytes() != np.asarray(qdot, dtype=float).tobytes():
             self.limited += 1
         self.last[:] = v
         return v

@@ -13,8 +13,10 @@ Spaces, rewards, costs, termination and truncation are the scalar environment's,
 ``autoreset_mode="NextStep"`` (default: the step after an episode ends resets that robot and ignores its action) or
 "SameStep" (reset at once; the last observation and info in ``info["final_obs"]``, ``info["final_info"]``).
 
-``backend="pybullet"`` gives Gymnasium's process-based ``AsyncVectorEnv`` of scalar environments instead
-(``make_vector``). Faults and ``actuation="limited"`` are not batched: use ``vectorization_mode="sync"`` for them.
+``actuation="limited"`` puts the arms' velocity interface (``RateLimiter`` for B robots) between the filter and the
+joints, as ``ArmEnv`` does, and tells the filters made by name (which then run robot by robot). ``backend="pybullet"``
+gives Gymnasium's process-based ``AsyncVectorEnv`` of scalar environments instead (``make_vector``). Faults are not
+batched: use ``vectorization_mode="sync"`` for them.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ import numpy as np
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 
+from ..control.actuation import ACTUATION, RateLimiter
 from ..control.loop import violation
 from ..control.simulator import euler
 from ..filters import ArmState
@@ -45,6 +48,7 @@ class ArmVectorEnv(gym.vector.VectorEnv):
         frame_skip, control_dt: as for ``ArmEnv``.
         autoreset_mode: "NextStep" (default), "SameStep" or "Disabled" (Gymnasium's ``AutoresetMode``).
         report_timing: add the filter's wall time per control period and robot, ``info["filter_us"]``.
+        actuation: "ideal" (default, Assumption 1) or "limited" (the joints' acceleration limits; see above).
         **settings: scenario overrides, as for ``ArmEnv``.
     """
 
@@ -56,9 +60,9 @@ class ArmVectorEnv(gym.vector.VectorEnv):
                  actuation: str | None = None, render_mode: str | None = None, **settings: Any):
         if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
-        if actuation not in (None, "ideal"):
-            raise ValueError(f"actuation={actuation!r} is not batched; the vector environment runs ideal joints "
-                             "(Assumption 1): use gym.make_vec(..., vectorization_mode='sync') for rate-limited ones")
+        actuation = "ideal" if actuation is None else actuation
+        if actuation not in ACTUATION:
+            raise ValueError(f"unknown actuation {actuation!r}; valid ones are {list(ACTUATION)}")
         if render_mode is not None:
             raise ValueError(f"the vector environment does not render (render_mode={render_mode!r}); render a "
                              "scalar environment (gym.make)")
@@ -83,8 +87,12 @@ class ArmVectorEnv(gym.vector.VectorEnv):
         self.action_space = gym.vector.utils.batch_space(one.action_space, B)
         self.observation_layout = one.observation_layout
         self.kind = one.task.kind
-        self.filter: BatchFilter = make_batch_filter(filter, self.scenario, B, **(filter_params or {}))
+        self.actuation = actuation
+        told = {"actuation": actuation} if filter in ("sliding-mode", "cbf-qp") else {}
+        self.filter: BatchFilter = make_batch_filter(filter, self.scenario, B, **told, **(filter_params or {}))
         lim = self.robot.limits
+        # the arms' velocity interface (actuation="limited"): each joint's velocity moves by at most a_max dt a period
+        self.limiter = RateLimiter(self.v_max, lim.acceleration, self.dt, robots=B) if actuation == "limited" else None
         self._lo, self._hi = np.asarray(lim.lower, dtype=float), np.asarray(lim.upper, dtype=float)
         n = self.n
         self.q, self.qdot = np.zeros((B, n)), np.zeros((B, n))
@@ -100,6 +108,7 @@ class ArmVectorEnv(gym.vector.VectorEnv):
             self._share_motions(moving)
         self._autoreset = np.zeros(B, dtype=bool)
         self.periods = np.zeros(B, dtype=np.int64)  # control periods each robot ran in the last step
+        self._rate_limited = np.zeros(B, dtype=np.int64)
         self._action_clipped_total = np.zeros(B, dtype=np.int64)
         self._kin = self._ev = None
         self._obs = np.empty((B, self.single_observation_space.shape[0]))
@@ -171,6 +180,8 @@ class ArmVectorEnv(gym.vector.VectorEnv):
         self.done[mask] = False
         self._action_clipped_total[mask] = 0
         self.filter.reset(mask)
+        if self.limiter is not None:
+            self.limiter.reset(mask=mask)
 
     def state(self) -> ArmState:
         """The robots' state as the filter sees it (an ``ArmState`` with a leading robot axis; views, valid until the
@@ -269,6 +280,8 @@ class ArmVectorEnv(gym.vector.VectorEnv):
         speed_clipped, k = np.zeros(B, dtype=np.int64), np.zeros(B, dtype=np.int64)
         peak = np.full((B, self.N), -np.inf)
         filter_ns = 0
+        limiter = self.limiter
+        limited0 = None if limiter is None else limiter.limited.copy()
         running = running & ~self.done & (self.steps < self.max_steps)
         for _ in range(self.frame_skip):
             if not running.any():
@@ -278,6 +291,10 @@ class ArmVectorEnv(gym.vector.VectorEnv):
             qdot, scale = filt(self.state(), qdot_cmd)
             filter_ns += time.perf_counter_ns() - t0
             everyone = running.all()
+            if limiter is not None:  # v_max, then the velocity interface: at most a_max dt from the last velocity
+                applied = np.clip(qdot, -vmax, vmax)
+                speed_clipped += running & (applied != qdot).any(axis=1)
+                qdot = limiter.apply(applied)
             q, moved, clipped, _ = euler(self.q, qdot, dt, self._lo, self._hi, vmax, running)  # v_max, hard stops
             speed_clipped += clipped
             if not everyone:
@@ -302,6 +319,7 @@ class ArmVectorEnv(gym.vector.VectorEnv):
                 worst[hit] = np.maximum(worst[hit], top[hit])
             running &= ~self.done & (self.steps < self.max_steps)
         self._peak = peak
+        self._rate_limited = np.zeros(B, dtype=np.int64) if limiter is None else limiter.limited - limited0
         return cost, worst, speed_clipped, filter_ns, k
 
     def _info(self, cost, worst, clipped, speed_clipped, filter_ns, error=None) -> dict:
@@ -314,7 +332,8 @@ class ArmVectorEnv(gym.vector.VectorEnv):
                 "tracking_error": error, "f_ar": self.f_ar.copy(), "action_clipped": clipped,
                 "action_clipped_total": self._action_clipped_total.copy(), "speed_clipped": speed_clipped,
                 "sigma": self._ev.sigma.copy(), "t": self.steps * self.dt, "progress": progress,
-                "interventions": self.filter.interventions.copy(), "stops": self.filter.stops.copy()}
+                "interventions": self.filter.interventions.copy(), "stops": self.filter.stops.copy(),
+                "rate_limited": self._rate_limited}
         if self.report_timing:
             info["filter_us"] = np.full(B, filter_ns / 1e3 / B)
         for key in list(info):
