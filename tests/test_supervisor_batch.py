@@ -79,3 +79,16 @@ def test_settings_without_a_batched_form_are_named():
         assert word in supports(p)
         with pytest.raises(ValueError, match=word):
             BatchSupervisor(sc.constraints.K, sc.robot.n, 2, p)
+
+
+def test_a_non_finite_input_names_its_robot_and_its_entry():
+    sc = scenario.load("planar6r-reach")
+    p = dataclasses.replace(sc.supervisor, report_bound=False)
+    N, n, m = sc.constraints.size, sc.robot.n, sc.task.m
+    batch = BatchSupervisor(sc.constraints.K, n, ROBOTS, p, resolver=sc.resolver)
+    sigma, grad, dsdt, J, cmd = _inputs(np.random.default_rng(1), N, n, m)
+    grad[3, 2, 4] = np.inf
+    with pytest.raises(ValueError, match=r"robot 3: grad has non-finite entries at \[\[2, 4\]\]"):
+        batch.step(sigma, grad, dsdt, J, cmd)
+    with pytest.raises(ValueError, match="shapes"):
+        batch.step(sigma[:2], grad, dsdt, J, cmd)

@@ -9,8 +9,6 @@ one of these; ``smgym.filters.batch`` runs the others robot by robot through ``S
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..resolution import kernels as resolution_kernels
@@ -155,4 +153,4 @@ class BatchSupervisor:
             bad = ~np.isfinite(a)
             if bad.any():
                 raise ValueError(f"robot {r}: {name} has non-finite entries at {np.argwhere(bad).tolist()}: {a[bad]}")
-        raise ValueError(f"robot {r}: the supervisor's phi overflowed to a non-finite value ({math.inf})")
+        raise ValueError(f"robot {r}: the supervisor's phi overflowed to a non-finite value")

@@ -62,6 +62,7 @@ def _step_one(b, sigma, grad, dsdt, J, Bm, proj, pw, task, qdot_cmd, K, alpha_K,
         for j in range(n):
             qdot[b, j] += vec_s[b, 0, j]
     phi_max = -math.inf
+    finite = True
     for i in range(N):  # eq. (39)
         r = dsdt[b, i]
         for j in range(n):
@@ -69,11 +70,11 @@ def _step_one(b, sigma, grad, dsdt, J, Bm, proj, pw, task, qdot_cmd, K, alpha_K,
         row_s[b, 1, i] = r
         p = K[i] * r + sigma[b, i]
         row_s[b, 0, i] = p
-        if p > phi_max or p != p:
+        if p > phi_max:
             phi_max = p
-    code = 0
-    if not (phi_max == phi_max and abs(phi_max) < math.inf):
-        code = -1  # non-finite: the caller raises
+        if not abs(p) < math.inf:  # NaN or inf in any input reaches phi
+            finite = False
+    code = 0 if finite else -1  # non-finite: the caller raises
     over = False
     if guard.shape[0] > 0 and not reaching[b]:
         for i in range(N):
