@@ -11,8 +11,6 @@ from .base import batch_views, default_names, rows
 from .motion import Motion
 from .points import PointConstraint
 
-_STILL = np.zeros((1, 0, 3))
-
 
 class HalfSpace(PointConstraint):
     """Points ``points`` must stay on the side n^T p <= offset of a plane (any normal; it is normalised).
@@ -46,7 +44,7 @@ class HalfSpace(PointConstraint):
 
     def evaluate(self, kin, t, sigma, grad, dsdt) -> None:
         points, jac, _, t, sigma, grad, dsdt = batch_views(kin, t, sigma, grad, dsdt)
-        disp, vel = self.motion.at(t) if self.motion.moving else (_STILL, _STILL)
+        disp, vel = self.motion.at(t) if self.motion.moving else (kernels.STILL, kernels.STILL)
         run = kernels.pick(kernels.half_space, kernels.half_space_parallel, len(sigma))
         run(points, jac, self._idx, self.normal, self.offset, disp, vel, self.motion.moving, sigma, grad,
             dsdt)  # eqs. (60)-(62)

@@ -11,10 +11,13 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ..control.kernels import njit, prange
 from ..robots.chain import PARALLEL
 
 TINY = 1e-12  # m: at a sphere's centre the gradient is undefined (and far from the boundary): |d| >= TINY
+STILL = np.zeros((1, 0, 3))  # the disp and vel of anchors that do not move (never read)
 
 
 @njit(cache=True, inline="always")

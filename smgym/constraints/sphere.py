@@ -14,8 +14,6 @@ from .base import batch_views, default_names, rows
 from .motion import Motion
 from .points import PointConstraint
 
-_STILL = np.zeros((1, 0, 3))
-
 
 class Sphere(PointConstraint):
     """Points ``points`` inside (``inside=True``, eq. 55) or outside (eq. 56) a sphere of ``radius`` (m).
@@ -68,7 +66,7 @@ class Sphere(PointConstraint):
 
     def evaluate(self, kin, t, sigma, grad, dsdt) -> None:
         points, jac, _, t, sigma, grad, dsdt = batch_views(kin, t, sigma, grad, dsdt)
-        disp, vel = self.motion.at(t) if self.motion.moving else (_STILL, _STILL)
+        disp, vel = self.motion.at(t) if self.motion.moving else (kernels.STILL, kernels.STILL)
         run = kernels.pick(kernels.sphere, kernels.sphere_parallel, len(sigma))
         run(points, jac, self._idx, self.center, self._proj, self._inv, self.sign, disp, vel, self.motion.moving,
             sigma, grad, dsdt)  # eqs. (55), (56)
