@@ -76,7 +76,9 @@ class Constraint:
         self._robot = robot
 
     def evaluate(self, kin: KinState, t, sigma: np.ndarray, grad: np.ndarray, dsdt: np.ndarray) -> None:
-        """Write sigma (k,), gradients (k, n) and d sigma/dt (k,) into the given views (after ``bind``), every entry.
+        """Write sigma (k,), gradients (k, n) and d sigma/dt (k,) into the given views (after ``bind``). A kind that
+        is not ``batched`` gets grad and dsdt zeroed (one whose constraints do not move may leave dsdt alone); a
+        ``batched`` one writes every entry.
 
         A ``batched`` kind also takes kin with a leading robot axis B, t (B,) s and views sigma (B, k), grad (B, k, n)
         and dsdt (B, k).
@@ -162,6 +164,8 @@ class ConstraintSet:
         if kin.q.ndim == 1:
             sigma, grad, dsdt = np.empty(N), np.empty((N, n)), np.empty(N)
             for g, s in zip(self.groups, self.slices):
+                if not g.batched:  # (a kind of one's own gets its gradient and d sigma/dt zeroed)
+                    grad[s], dsdt[s] = 0.0, 0.0
                 g.evaluate(kin, t, sigma[s], grad[s], dsdt[s])
             return Evaluation(sigma, grad, dsdt)
         B = kin.q.shape[0]
@@ -171,6 +175,7 @@ class ConstraintSet:
             if g.batched:
                 g.evaluate(kin, t, sigma[:, s], grad[:, s], dsdt[:, s])
                 continue
+            grad[:, s], dsdt[:, s] = 0.0, 0.0
             for b in range(B):
                 one = KinState(kin.q[b], kin.frames[b], kin.points[b], kin.jacobians[b])
                 g.evaluate(one, float(t[b]), sigma[b, s], grad[b, s], dsdt[b, s])
