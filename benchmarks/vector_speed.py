@@ -14,6 +14,9 @@ Three tables, kinematic backend, the scenario's frame_skip, uniform random actio
 Results go to the terminal and to benchmarks/results/vector_speed.md (and .json).
 
     python benchmarks/vector_speed.py [--seconds 2] [--sizes 1 16 256 1024 4096] [--ppo-steps 20000]
+    python benchmarks/vector_speed.py --ids smgym/Panda-MovingObstacle-v0 smgym/Iiwa-Shelf-v0 --sizes 1 16 64 \
+        --tables periods --no-write                                # rows python-fcl answers, robot by robot
+    python benchmarks/vector_speed.py --profile 1024 --seconds 3   # where a period of 1024 Iiwa-Track arms goes
 """
 
 from __future__ import annotations
@@ -112,60 +115,92 @@ def ppo_rate(env_id: str, N: int, steps: int) -> float:
     return rate
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--seconds", type=float, default=2.0, help="wall time per row")
-    ap.add_argument("--sizes", type=int, nargs="*", default=[1, 16, 256, 1024, 4096])
-    ap.add_argument("--filter-n", type=int, default=1024)
-    ap.add_argument("--ppo-steps", type=int, default=20000)
-    ap.add_argument("--ppo-sizes", type=int, nargs="*", default=[16, 64])
-    ap.add_argument("--no-write", action="store_true")
-    args = ap.parse_args()
-    results: dict = {"periods": [], "filters": [], "ppo": []}
-    lines = ["## Robot control periods per second (vector env, sliding-mode filter)", "",
-             "| id | N | robot periods/s | µs per robot-period | vs the scalar env | goal |",
-             "|---|---|---|---|---|---|"]
-    print("\n".join(lines), flush=True)
-    for env_id in IDS:
+def profile(env_id: str, N: int, seconds: float) -> None:
+    """Where a period of N robots goes: cProfile's own time of each function, in µs per robot and period."""
+    import cProfile
+    import pstats
+
+    env = gym.make_vec(env_id, num_envs=N, vectorization_mode="vector_entry_point", filter="sliding-mode").unwrapped
+    rng = np.random.default_rng(0)
+    env.reset(seed=0)
+    env.step(rng.uniform(-1, 1, (N, env.n)))
+    prof, periods, start = cProfile.Profile(), 0, time.perf_counter()
+    prof.enable()
+    while time.perf_counter() - start < seconds:
+        env.step(rng.uniform(-1, 1, (N, env.n)))
+        periods += int(env.periods.max())
+    prof.disable()
+    own: dict[str, float] = {}
+    for (_, _, name), (_, _, tt, _, _) in pstats.Stats(prof).stats.items():
+        own[name] = own.get(name, 0.0) + tt
+    print(f"{env_id}, N = {N}: own time per robot and period (cProfile)")
+    for name, tt in sorted(own.items(), key=lambda x: -x[1])[:12]:
+        print(f"  {name:45s} {1e6 * tt / periods / N:.3f} µs")
+    print(f"  {'total':45s} {1e6 * sum(own.values()) / periods / N:.3f} µs")
+
+
+def _emit(lines: list[str], *new: str) -> None:
+    print("\n".join(new), flush=True)
+    lines.extend(new)
+
+
+def periods_table(args, lines: list[str], results: dict) -> None:
+    _emit(lines, "## Robot control periods per second (vector env, sliding-mode filter)", "",
+          "| id | N | robot periods/s | µs per robot-period | vs the scalar env | goal |", "|---|---|---|---|---|---|")
+    for env_id in args.ids:
         base = scalar_periods(env_id, args.seconds)
-        row = f"| {env_id} | scalar env | {base:,.0f} | {1e6 / base:.1f} | 1.0 | |"
-        print(row, flush=True)
-        lines.append(row)
+        _emit(lines, f"| {env_id} | scalar env | {base:,.0f} | {1e6 / base:.1f} | 1.0 | |")
         for N in args.sizes:
             rate = vector_periods(env_id, N, args.seconds)
             goal = f"≥ {GOAL_PERIODS:,}: {'met' if rate >= GOAL_PERIODS else 'NOT met'}" if N == 1024 else ""
-            row = f"| {env_id} | {N} | {rate:,.0f} | {1e6 / rate:.2f} | {rate / base:.1f} | {goal} |"
-            print(row, flush=True)
-            lines.append(row)
+            _emit(lines, f"| {env_id} | {N} | {rate:,.0f} | {1e6 / rate:.2f} | {rate / base:.1f} | {goal} |")
             results["periods"].append({"id": env_id, "N": N, "periods_per_s": rate, "scalar": base})
-    lines += ["", f"## The filter alone, N = {args.filter_n} (µs per robot and call)", "",
-              "| id | robots near a constraint | sliding-mode (batched, compiled) | CBF-QP (daqp per robot) | "
-              "CBF-QP / sliding-mode | goal |", "|---|---|---|---|---|---|"]
-    print("\n".join(lines[-4:]), flush=True)
-    for env_id in IDS:
+
+
+def filters_table(args, lines: list[str], results: dict) -> None:
+    _emit(lines, "", f"## The filter alone, N = {args.filter_n} (µs per robot and call)", "",
+          "| id | robots near a constraint | sliding-mode (batched, compiled) | CBF-QP (daqp per robot) | "
+          "CBF-QP / sliding-mode | goal |", "|---|---|---|---|---|---|")
+    for env_id in args.ids:
         r = filter_us(env_id, args.filter_n, args.seconds)
         ratio = r["cbf-qp"] / r["sliding-mode"]
         goal = f"≥ {GOAL_FILTER}x: {'met' if ratio >= GOAL_FILTER else 'NOT met'}"
-        row = (f"| {env_id} | {100 * r['active']:.0f} % | {r['sliding-mode']:.3f} | {r['cbf-qp']:.2f} | {ratio:.0f}x | "
-               f"{goal} |")
-        print(row, flush=True)
-        lines.append(row)
+        _emit(lines, f"| {env_id} | {100 * r['active']:.0f} % | {r['sliding-mode']:.3f} | {r['cbf-qp']:.2f} | "
+              f"{ratio:.0f}x | {goal} |")
         results["filters"].append({"id": env_id, "N": args.filter_n, **r})
-    lines += ["", f"## PPO on the vector env (Panda-Reach, sliding-mode filter, {args.ppo_steps:,} steps)", "",
-              "| envs | env steps/s | vs one env | goal |", "|---|---|---|---|"]
-    print("\n".join(lines[-4:]), flush=True)
+
+
+def ppo_table(args, lines: list[str], results: dict) -> None:
+    _emit(lines, "", f"## PPO on the vector env (Panda-Reach, sliding-mode filter, {args.ppo_steps:,} steps)", "",
+          "| envs | env steps/s | vs one env | goal |", "|---|---|---|---|")
     one = ppo_rate("smgym/Panda-Reach-v0", 0, args.ppo_steps // 4)
-    row = f"| 1 (scalar env, DummyVecEnv) | {one:,.0f} | 1.0 | |"
-    print(row, flush=True)
-    lines.append(row)
+    _emit(lines, f"| 1 (scalar env, DummyVecEnv) | {one:,.0f} | 1.0 | |")
     results["ppo"].append({"N": 1, "steps_per_s": one})
     for N in args.ppo_sizes:
         rate = ppo_rate("smgym/Panda-Reach-v0", N, args.ppo_steps)
         goal = f"≥ {GOAL_PPO:,}: {'met' if rate >= GOAL_PPO else 'NOT met'}"
-        row = f"| {N} (vector env) | {rate:,.0f} | {rate / one:.1f} | {goal} |"
-        print(row, flush=True)
-        lines.append(row)
+        _emit(lines, f"| {N} (vector env) | {rate:,.0f} | {rate / one:.1f} | {goal} |")
         results["ppo"].append({"N": N, "steps_per_s": rate})
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seconds", type=float, default=2.0, help="wall time per row")
+    ap.add_argument("--ids", nargs="*", default=list(IDS), help="the ids of the periods and filter tables")
+    ap.add_argument("--sizes", type=int, nargs="*", default=[1, 16, 256, 1024, 4096])
+    ap.add_argument("--filter-n", type=int, default=1024)
+    ap.add_argument("--ppo-steps", type=int, default=20000)
+    ap.add_argument("--ppo-sizes", type=int, nargs="*", default=[16, 64])
+    ap.add_argument("--tables", nargs="*", default=["periods", "filters", "ppo"], choices=["periods", "filters", "ppo"])
+    ap.add_argument("--profile", type=int, metavar="N", help="only profile a period of N robots of the first id")
+    ap.add_argument("--no-write", action="store_true")
+    args = ap.parse_args()
+    if args.profile:
+        return profile(args.ids[0], args.profile, args.seconds)
+    results: dict = {"periods": [], "filters": [], "ppo": []}
+    lines: list[str] = []
+    for table in args.tables:
+        {"periods": periods_table, "filters": filters_table, "ppo": ppo_table}[table](args, lines, results)
     if not args.no_write:
         head = (f"# Vector env speed (`python benchmarks/vector_speed.py`)\n\nMachine: {platform.machine()}, 2 cores, "
                 f"Python {platform.python_version()}; {args.seconds:.0f} s per row, kinematic backend, random "
