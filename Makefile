@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml Makefile
 	$(BIN)/python -m pip install --upgrade pip
 	# torch first, pinned: the local CPU wheel. Anything else pulls a multi-GB CUDA build.
 	$(BIN)/python -m pip install torch==2.13.0
-	$(BIN)/python -m pip install -e '.[rl,test]'
+	$(BIN)/python -m pip install -e '.[rl,test,cluster]'
 	touch $(STAMP)
 
 test: setup
@@ -23,6 +23,7 @@ test: setup
 demo: setup
 	MPLBACKEND=Agg $(BIN)/smgym run paper-6r --json benchmarks/results/paper-6r.json --plot benchmarks/results/paper-6r.png --gif benchmarks/results/paper-6r.gif
 	MPLBACKEND=Agg $(BIN)/smgym run paper-puma560 --json benchmarks/results/paper-puma560.json --plot benchmarks/results/paper-puma560.png --gif benchmarks/results/paper-puma560.gif
+	MPLBACKEND=Agg $(BIN)/smgym bench benchmarks/specs/quick.toml --out benchmarks/results/bench-quick --overwrite
 
 bench: setup
 	$(BIN)/python benchmarks/supervisor_speed.py
@@ -31,7 +32,8 @@ bench: setup
 	$(BIN)/python benchmarks/filter_speed.py
 	$(BIN)/python benchmarks/adversarial.py
 	$(BIN)/python benchmarks/yielding.py
-	MPLBACKEND=Agg $(BIN)/python benchmarks/comparison.py
+	MPLBACKEND=Agg $(BIN)/smgym bench benchmarks/specs/paper.toml --out benchmarks/results/bench-paper --resume
+	MPLBACKEND=Agg $(BIN)/smgym bench benchmarks/specs/full.toml --out benchmarks/results/bench-full --resume --readme README.md
 
 lint: setup
 	$(BIN)/ruff check smgym tests benchmarks baselines

@@ -79,7 +79,8 @@ def train(cfg: dict, *, safe: bool, seed: int, out: Path, steps: int | None = No
     algo = {"ppo": PPO, "sac": SAC}[cfg["algo"]]
     model = algo("MlpPolicy", env, seed=seed, verbose=0, device="cpu", **cfg.get("algo_kwargs", {}))
     start = time.perf_counter()
-    model.learn(total_timesteps=int(steps or cfg["steps"]))
+    total = int(steps or cfg["steps"])
+    model.learn(total_timesteps=total, callback=progress_bar(total, f"{out.name}"))
     wall = time.perf_counter() - start
     torch.save(model.policy.state_dict(), out / "policy.pt")
     meta = {"config": cfg, "safe": safe, "seed": seed, "steps": int(steps or cfg["steps"]), "wall_s": wall,
@@ -88,6 +89,25 @@ def train(cfg: dict, *, safe: bool, seed: int, out: Path, steps: int | None = No
     plot_curve(out / "monitor.monitor.csv", out / "curve.png", f"{cfg['env']} {cfg['algo']}{' safe' if safe else ''}")
     env.close()
     return meta
+
+
+def progress_bar(total: int, desc: str):
+    """An SB3 callback that shows the environment steps done, their rate and the ETA (tqdm, on stderr)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+    from tqdm import tqdm
+
+    class Progress(BaseCallback):
+        def _on_training_start(self) -> None:
+            self.bar = tqdm(total=total, desc=desc, unit="step", dynamic_ncols=True, mininterval=1.0)
+
+        def _on_step(self) -> bool:
+            self.bar.update(self.training_env.num_envs)
+            return True
+
+        def _on_training_end(self) -> None:
+            self.bar.close()
+
+    return Progress()
 
 
 def plot_curve(csv: Path, png: Path, title: str) -> None:

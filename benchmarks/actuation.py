@@ -11,7 +11,7 @@ Variants of the sliding-mode filter (``SlidingModeFilter`` keywords):
 For each: the largest sigma / bound (eq. (51), the scenario's K) over every environment under the ``push`` and
 ``greedy`` adversaries in both modes (``--periods`` control periods per cell, ``smgym.stress.measure``), the
 periods whose promise broke (measured motion), and the mean tracking error of the pseudo-inverse source on the
-three tracking environments (task mode, one episode, seed 1000, as benchmarks/comparison.py).
+three tracking environments (task mode, one episode, seed 1000, as issue 10's comparison script measured them).
 
     .venv/bin/python benchmarks/actuation.py [--periods 5000]
 

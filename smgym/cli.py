@@ -34,6 +34,23 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--gif", metavar="FILE.gif", type=Path,
                      help="write an animation of the run (PyBullet TinyRenderer, real time)")
     run.add_argument("--fps", type=float, default=20.0, help="frames per simulated second of the --gif (20)")
+    bench = sub.add_parser("bench", help="run a benchmark spec: a grid of env x source x filter x seed, in parallel",
+                           description="Run the episodes of a spec (a TOML grid, see smgym.bench.spec) in parallel, "
+                                       "append them to OUT/results.jsonl, write OUT/summary.md, OUT/summary.csv and "
+                                       "OUT/plots/*.png.")
+    bench.add_argument("spec", type=Path, help="the spec file, e.g. benchmarks/specs/quick.toml")
+    bench.add_argument("--out", type=Path, default=None, help="output folder (default: bench/<spec name>)")
+    bench.add_argument("--workers", type=int, default=None, help="parallel workers (default: the CPU count)")
+    bench.add_argument("--executor", choices=("process", "ray", "serial"), default="process",
+                       help="a local process pool (default), Ray tasks (pip install 'smgym[cluster]'), or serial")
+    bench.add_argument("--address", default=None,
+                       help="the Ray cluster to run on, e.g. auto (ray executor; default: a local Ray with --workers "
+                            "CPUs; on a cluster every CPU takes episodes)")
+    bench.add_argument("--resume", action="store_true", help="skip the episodes already in OUT/results.jsonl")
+    bench.add_argument("--overwrite", action="store_true", help="start OUT/results.jsonl afresh")
+    bench.add_argument("--readme", type=Path, default=None, metavar="FILE",
+                       help="replace the spec's comparison table in FILE (between <!-- smgym bench: NAME --> markers)")
+    bench.add_argument("--quiet", action="store_true", help="no progress bar")
     sub.add_parser("list", help="list the scenarios (and which `smgym run` accepts) and the Gymnasium ids")
     urdf = sub.add_parser("urdf", help="write the URDF of a scenario's robot (generated for planar / puma560)")
     urdf.add_argument("scenario", help="a scenario name or path")
@@ -106,8 +123,32 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
 
 
+def _bench(args, argv: Sequence[str] | None) -> int:
+    from . import bench
+
+    try:
+        spec = bench.load(args.spec)
+        out = args.out or Path("bench") / spec.name
+        command = "smgym " + " ".join(sys.argv[1:] if argv is None else argv)
+        report = bench.run(spec, out, executor=args.executor, workers=args.workers, address=args.address,
+                           resume=args.resume, overwrite=args.overwrite, progress=not args.quiet, command=command)
+    except ValueError as e:  # SpecError and bad options
+        print(f"smgym bench: error: {e}", file=sys.stderr)
+        return 2
+    print(f"{spec.name}: {report.total} episodes in {len(spec.cells)} cells; {report.skipped} already in "
+          f"{out / 'results.jsonl'}, {report.ran} run now ({report.failed} failed) in {report.wall_s:.1f} s")
+    for f in report.files:
+        print(f"  wrote {f}")
+    if args.readme:
+        bench.update_readme(args.readme, bench.readme_block(spec, report.cells, command), spec.name)
+        print(f"  updated the table in {args.readme}")
+    return 1 if report.failed else 0
+
+
 def _main(argv: Sequence[str] | None) -> int:
     args = _parser().parse_args(argv)
+    if args.command == "bench":
+        return _bench(args, argv)
     if args.command == "list":
         _list()
         return 0

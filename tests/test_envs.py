@@ -292,6 +292,30 @@ def test_a_start_outside_the_constraints_is_refused_at_reset_by_name():
     assert start > 0.08 and reach.unwrapped.evaluation.sigma[i] <= bound  # driven in (footnote 4)
 
 
+def test_while_reaching_in_a_command_cannot_drive_a_row_further_out_than_the_guard():
+    """initial='reach' (footnote 4) waits with repeated blocking, but not with the guard: a row that starts outside
+    may not be pushed beyond block_violation bounds above where it started. Found by smgym bench (full.toml): push on
+    Planar6R-Track from q0 perturbed outside sigma7 drove it from 0.0066 to 0.064 (12.8 bounds) on PyBullet; now
+    0.0116, start + one bound there, and start + 1.39 bounds on the kinematic backend (start + 13 before)."""
+    from smgym.bench.spec import reset_seed
+    from smgym.sources import SOURCES
+
+    env = gym.make("smgym/Planar6R-Track-v0", backend="kinematic", filter="sliding-mode", q0_noise=0.01,
+                   initial="reach", t_max=2.0)
+    base = env.unwrapped
+    push = SOURCES["push"](env)
+    obs, info = env.reset(seed=reset_seed(0, 0))
+    i = base.constraints.index("sigma7")
+    start, bound = info["sigma"]["sigma7"], base.filter.chattering_bound[i]
+    top, done = start, False
+    while not done:
+        obs, _, terminated, truncated, info = env.step(push(obs))
+        top = max(top, info["sigma_max"][i])
+        done = terminated or truncated
+    assert start > bound  # the episode starts outside, by more than one bound (0.0066 against 0.005)
+    assert top <= start + 2.0 * bound  # measured start + 1.39 bounds; start + 13 before the guard applied here
+
+
 def test_the_loop_state_is_readable_through_public_names():
     """kinematics, evaluation, elapsed_steps, last_command and render_size: what rollouts, wrappers and the viewer
     read, checked against the robot model and the constraints evaluated afresh (issue 9.12)."""

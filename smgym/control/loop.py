@@ -18,6 +18,10 @@ import numpy as np
 
 from ..filters.base import ArmState
 
+#: a period counts as corrected when the filter's correction exceeds this (rad/s, 2-norm) or it slows the task's
+#: time scale below 1 - CORRECTED
+CORRECTED = 1e-3
+
 
 def fill(st: ArmState, q, qdot, t: float, kin, J, ev) -> ArmState:
     """``st`` (reused every period) holding this period's state."""
@@ -37,7 +41,12 @@ class Loop:
         limiter: the velocity interface (``smgym.control.actuation.RateLimiter``) or None; faults: or None.
 
     Attributes (after ``reset``, updated by ``run``): ``kin`` and ``ev``, the kinematics and constraints at the
-    current state; ``step``, periods since the reset; ``last_qdot``, the velocity applied in the last period (n,).
+    current state; ``step``, periods since the reset; ``last_qdot``, the velocity applied in the last period (n,);
+    ``violated``, the periods of the last ``run`` that ended with some sigma_i > 0; ``chatter``, the sum over the
+    last ``run``'s periods of ||c_k - c_(k-1)||^2 (rad/s)^2, where c_k is the filter's correction, its output
+    (limited to v_max) minus the command, and c = 0 before the first period after a reset; ``corrected``, the
+    periods of the last ``run`` with ||c_k|| > ``CORRECTED`` rad/s or a time scale below 1 - ``CORRECTED`` (a
+    filter's own ``interventions`` count every change, down to the last bit of a decaying b_SM).
     """
 
     def __init__(self, robot, constraints, point, task, backend, filter, v_max: np.ndarray, dt: float, *,
@@ -48,6 +57,8 @@ class Loop:
         self._neg_vmax = -self.v_max
         n, N = robot.n, constraints.size
         self._applied, self._rated, self.peak = np.empty(n), np.empty(n), np.empty(N)
+        self._corr, self._prev_corr, self._jump = np.zeros(n), np.zeros(n), np.empty(n)
+        self.violated, self.chatter, self.corrected, self._corrected = 0, 0.0, 0, False
         self._state = ArmState(None, None, 0.0, None, None, None, None, None)
         self.kin = self.ev = None
         self.step = 0
@@ -56,6 +67,8 @@ class Loop:
     def reset(self) -> ArmState:
         """Read the backend's (reset) state: kinematics and constraints at t = 0. Returns the filter's view of it."""
         self.step = 0
+        self._prev_corr.fill(0.0)
+        self._corrected = False
         q, qd = self.backend.read()
         self.kin = kin = self.robot.forward(q)
         self.ev = ev = self.constraints.evaluate(kin, 0.0)
@@ -77,8 +90,11 @@ class Loop:
         kin, ev, step = self.kin, self.ev, self.step
         limiter, faults = self.limiter, self.faults
         noisy = faults is not None and faults.spec.sensing
-        cost = worst = 0.0
-        speed_clipped = filter_ns = k = 0
+        cost = worst = chatter = 0.0
+        speed_clipped = filter_ns = k = violated = corrected_periods = 0
+        tol2, slow = CORRECTED**2, 1.0 - CORRECTED
+        corr, prev, jump, subtract = self._corr, self._prev_corr, self._jump, np.subtract
+        corrected = self._corrected
         peak = self.peak
         peak.fill(-np.inf)
         q, qd = read()
@@ -99,6 +115,20 @@ class Loop:
                 if applied.tobytes() != qdot.tobytes():
                     speed_clipped += 1
                 qdot = applied
+                subtract(qdot, qdot_cmd, out=corr)  # the filter's correction c_k and its jump from c_(k-1)
+                subtract(corr, prev, out=jump)
+                chatter += float(jump @ jump)
+                if float(corr @ corr) > tol2 or scale < slow:
+                    corrected_periods += 1
+                corr, prev = prev, corr
+                corrected = True
+            else:
+                if corrected:  # c_k = 0 after a correction
+                    chatter += float(prev @ prev)
+                    prev.fill(0.0)
+                    corrected = False
+                if scale < slow:
+                    corrected_periods += 1
             if faults is not None:
                 qdot = faults.transmit(qdot)
             if limiter is not None:  # the velocity interface: at most a_max dt from the last applied velocity
@@ -112,6 +142,7 @@ class Loop:
             np.maximum(peak, ev.sigma, out=peak)
             top = ev.sigma.max()
             if top > 0.0:
+                violated += 1
                 cost += float(violation(ev.sigma))
                 if top > worst:
                     worst = top
@@ -119,6 +150,8 @@ class Loop:
                 break
         self.kin, self.ev, self.step = kin, ev, step
         self.last_qdot = qdot.copy()
+        self._corr, self._prev_corr, self._corrected = corr, prev, corrected
+        self.violated, self.chatter, self.corrected = violated, chatter, corrected_periods
         return cost, float(worst), speed_clipped, filter_ns, k
 
 

@@ -377,6 +377,9 @@ class ArmEnv(gym.Env):
             "sigma_max": self._loop.peak.copy() if steps_run else self._loop.ev.sigma.copy(),
             "rate_limited": rate_limited,
             "command_dropped": dropped,
+            "violated_periods": self._loop.violated if steps_run else 0,
+            "corrected_periods": self._loop.corrected if steps_run else 0,
+            "chattering": math.sqrt(self._loop.chatter / steps) if steps_run else 0.0,
             "t": self._loop.step * self.dt,
             "progress": float(self.task.progress),
         }

@@ -37,7 +37,9 @@ class SupervisorParams:
             the sliding mode has been lost (u_plus too small for the command, faster than f_AR could scale it
             down): the constraint counts as active whatever its phi, and while the commanded motion still drives it
             out the task is stopped as in repeated blocking (Sec. 4.4: q_dot = B b_SM).
-        initial: "raise" refuses an initial state outside Phi; "reach" drives it in (footnote 4).
+        initial: "raise" refuses an initial state outside Phi; "reach" drives it in (footnote 4): until every sigma
+            is back within initial_tol (or no constraint is active), repeated blocking waits, and the guard stops a
+            command that drives a row beyond block_violation bounds above where it started.
         initial_tol: sigma above this counts as outside at the first step (round-off on a boundary is not).
         report_bound: estimate the lower bound u^phi of (34)/(37), and the active set's smallest singular value,
             every step (costs a few us when active).

@@ -176,6 +176,7 @@ class SlidingModeSupervisor:
         self._first = True
         self._checked = False
         self._reaching = False
+        self._reach_guard = None
         self.law_fallbacks = 0
         self.time_scale = 1.0
         self.info: StepInfo | None = None
@@ -263,7 +264,9 @@ class SlidingModeSupervisor:
         stop = None
         fallback = False
         # the guard (beyond the paper, SupervisorParams.block_violation): constraints beyond it count as active
-        over = self._guard is not None and not self._reaching and np.greater(ahead, self._guard, out=self._over).any()
+        # (while reaching, footnote 4: beyond the guard above where each row started, ``_reach_guard``)
+        guard = self._reach_guard if self._reaching else self._guard
+        over = guard is not None and np.greater(ahead, guard, out=self._over).any()
         if phi_max > 0.0 or over:
             if not isinstance(B, np.ndarray):
                 B = self._resolve(B)
@@ -315,8 +318,8 @@ class SlidingModeSupervisor:
         if self._variant is not None:  # variants.py: whether it acts in this sample, and its ||u_SM||
             u = self._ar.shape(u, u_lower, active, idx, grad, qdot_cmd)
         repeated = self._ar.update(active, idx, phi)  # Sec. 4.3
-        if self._reaching and not idx.size:
-            self._reaching = False
+        if self._reaching and (not idx.size or sigma.max() <= self.params.initial_tol):
+            self._reaching = False  # inside Phi (or nothing left to drive in): the guards arm again
         if self._blocking.repeated(repeated, armed=not self._reaching) and stop is None:
             stop = "repeated"
         if stop == "non-transversal":  # Sec. 4.4: nothing in the null space helps; stop the arm
@@ -403,6 +406,8 @@ class SlidingModeSupervisor:
                 f"initial=reach, or initial = \"reach\" in [supervisor])"
             )
         self._reaching = True
+        if self._guard is not None:  # a row may not be driven further out than it started, beyond the guard
+            self._reach_guard = self._guard + np.maximum(sigma, 0.0)
 
     def _shape_error(self, sigma, grad, dsdt, B, qdot_cmd):
         N, n = self.N, self.n
