@@ -152,7 +152,7 @@ def test_without_a_filter_nothing_is_corrected():
         done = te or tr
     got = m.result()
     assert got["intervention_rate"] == got["chattering"] == got["stopped"] == 0.0
-    assert got["max_violation"] > 0.1  # random actions break the constraints unfiltered (measured 0.6)
+    assert got["max_violation"] > 0.33  # random actions break the constraints unfiltered (measured 0.99)
 
 
 # ------------------------------------------------------------------------------------------------ the intervals
