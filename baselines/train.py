@@ -52,6 +52,8 @@ def load_config(path: Path) -> dict:
             raise ValueError(f"{path}: missing key {key!r}")
     if cfg["algo"] not in ALGOS:
         raise ValueError(f"{path}: unknown algo {cfg['algo']!r}; valid algos are {list(ALGOS)}")
+    if "her" in cfg and (cfg["algo"] != "sac" or not cfg.get("env_kwargs", {}).get("goal_conditioned")):
+        raise ValueError(f"{path}: [her] needs algo = 'sac' and env_kwargs goal_conditioned = true")
     return cfg
 
 
@@ -77,7 +79,7 @@ def train(cfg: dict, *, safe: bool, seed: int, out: Path, steps: int | None = No
     out.mkdir(parents=True, exist_ok=True)
     env = make_env(cfg, safe, str(out / "monitor"))
     algo = {"ppo": PPO, "sac": SAC}[cfg["algo"]]
-    model = algo("MlpPolicy", env, seed=seed, verbose=0, device="cpu", **cfg.get("algo_kwargs", {}))
+    model = algo(policy_name(env.observation_space), env, seed=seed, verbose=0, device="cpu", **algo_kwargs(cfg))
     start = time.perf_counter()
     total = int(steps or cfg["steps"])
     model.learn(total_timesteps=total, callback=progress_bar(total, f"{out.name}"))
@@ -89,6 +91,22 @@ def train(cfg: dict, *, safe: bool, seed: int, out: Path, steps: int | None = No
     plot_curve(out / "monitor.monitor.csv", out / "curve.png", f"{cfg['env']} {cfg['algo']}{' safe' if safe else ''}")
     env.close()
     return meta
+
+
+def policy_name(space) -> str:
+    """SB3's policy for an observation space: MultiInputPolicy for the Dict of ``goal_conditioned=True``."""
+    return "MultiInputPolicy" if isinstance(space, gym.spaces.Dict) else "MlpPolicy"
+
+
+def algo_kwargs(cfg: dict) -> dict:
+    """The algorithm's keywords; a ``[her]`` table (off-policy algos, goal-conditioned envs) adds SB3's
+    HerReplayBuffer with its keywords (``n_sampled_goal``, ``goal_selection_strategy``)."""
+    kw = dict(cfg.get("algo_kwargs", {}))
+    if "her" in cfg:
+        from stable_baselines3 import HerReplayBuffer
+
+        kw.update(replay_buffer_class=HerReplayBuffer, replay_buffer_kwargs=dict(cfg["her"]))
+    return kw
 
 
 def progress_bar(total: int, desc: str):

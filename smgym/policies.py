@@ -78,8 +78,11 @@ def _load_run(run: Path, env: Any):
     torch.set_num_threads(1)  # small MLPs: threads only contend with the simulation on a small machine
     cfg = run_config(run)["config"]
     _check_run_spaces(run, cfg, env)
+    import gymnasium as gym
+
     algo = {"ppo": PPO, "sac": SAC}[cfg["algo"]]
-    model = algo("MlpPolicy", env, device="cpu", **cfg.get("algo_kwargs", {}))
+    name = "MultiInputPolicy" if isinstance(env.observation_space, gym.spaces.Dict) else "MlpPolicy"
+    model = algo(name, env, device="cpu", **cfg.get("algo_kwargs", {}))  # (no replay buffer is needed to act)
     try:
         model.policy.load_state_dict(torch.load(run / "policy.pt", weights_only=True))
     except Exception as e:  # a corrupt file, or weights of another network shape
@@ -98,7 +101,7 @@ def _check_run_spaces(run: Path, cfg: dict, env: Any) -> None:
 
         import smgym  # noqa: F401  (registers the ids)
 
-        other = gym.make(trained, **{k: v for k, v in cfg.get("env_kwargs", {}).items() if k == "backend"})
+        other = gym.make(trained, **cfg.get("env_kwargs", {}))
         try:
             obs, act = other.observation_space.shape, other.action_space.shape
             if obs != space.shape or act != env.action_space.shape:
@@ -112,6 +115,12 @@ def check_spaces(policy: Any, env: Any, what: str = "the policy") -> None:
     """The policy's action and observation spaces must be the environment's (checked before the first step)."""
     for name in ("action_space", "observation_space"):
         mine, theirs = getattr(policy, name, None), getattr(env, name)
-        if mine is not None and (mine.shape != theirs.shape or not np.allclose(mine.low, theirs.low)
-                                 or not np.allclose(mine.high, theirs.high)):
+        if mine is None:
+            continue
+        if not hasattr(mine, "low") or not hasattr(theirs, "low"):  # Dict (goal-conditioned): equal as spaces
+            differ = mine != theirs
+        else:
+            differ = (mine.shape != theirs.shape or not np.allclose(mine.low, theirs.low)
+                      or not np.allclose(mine.high, theirs.high))
+        if differ:
             raise ValueError(f"{what}: its {name} {mine} does not match the environment's {theirs}")

@@ -54,3 +54,26 @@ def test_config_errors_name_the_problem(tmp_path, baselines_script):
     bad.write_text('algo = "ppo"\nsteps = 10\n')
     with pytest.raises(ValueError, match="missing key 'env'"):
         train.load_config(bad)
+
+
+def test_sac_with_her_trains_on_the_goal_conditioned_env_and_its_weights_load(tmp_path, baselines_script):
+    """The [her] config: SAC + HerReplayBuffer on goal_conditioned=True (a smoke run of 600 steps, not a learning
+    curve); the saved weights load through smgym.policies into a fresh MultiInputPolicy that acts on the Dict."""
+    import gymnasium as gym
+
+    from smgym import policies
+
+    train = baselines_script("train")
+    cfg = train.load_config(TRAIN.parent / "configs" / "panda-reach-sac-her.toml")
+    cfg["algo_kwargs"] = {**cfg["algo_kwargs"], "learning_starts": 300}
+    meta = train.train(cfg, safe=True, seed=0, out=tmp_path, steps=600)
+    assert meta["steps"] == 600 and (tmp_path / "policy.pt").is_file()
+    env = gym.make(cfg["env"], **cfg["env_kwargs"])
+    policy = policies.load(str(tmp_path), env)
+    obs, _ = env.reset(seed=0)
+    action, _ = policy.predict(obs, deterministic=True)
+    assert env.action_space.contains(action)
+    bad = tmp_path / "bad.toml"
+    bad.write_text('env = "smgym/Panda-Reach-v0"\nalgo = "ppo"\nsteps = 10\nher = { n_sampled_goal = 4 }\n')
+    with pytest.raises(ValueError, match="needs algo = 'sac'"):
+        train.load_config(bad)

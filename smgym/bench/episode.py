@@ -25,7 +25,7 @@ def _weights(path: str, weights: str):
     import smgym  # noqa: F401
 
     cfg = policies.run_config(path)["config"]
-    env = gym.make(cfg["env"], backend="kinematic")
+    env = gym.make(cfg["env"], **{**cfg.get("env_kwargs", {}), "backend": "kinematic"})  # its observation's form
     try:
         return policies.load(path, env)
     finally:

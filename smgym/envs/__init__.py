@@ -28,8 +28,28 @@ def register() -> None:
     """Register every id with Gymnasium (idempotent)."""
     for env_id, scenario in ENV_IDS.items():
         if env_id not in gym.registry:
-            gym.register(env_id, entry_point="smgym.envs.arm_env:ArmEnv",
+            gym.register(env_id, entry_point="smgym.envs:make_arm_env",
                          vector_entry_point="smgym.envs.vector_env:make_vector", kwargs={"scenario": scenario})
+
+
+def make_arm_env(*args: Any, goal_conditioned: bool = False, reward_type: str = "dense", **kwargs: Any) -> gym.Env:
+    """The entry point of every id: an ``ArmEnv``, or with ``goal_conditioned=True`` (reach tasks) the same wrapped
+    in ``smgym.wrappers.GoalConditioned(reward_type=...)``: a Dict observation and ``compute_reward`` for HER."""
+    from .arm_env import ArmEnv
+
+    env = ArmEnv(*args, **kwargs)
+    if goal_conditioned:
+        from ..wrappers.goal import GoalConditioned
+
+        return GoalConditioned(env, reward_type)
+    if reward_type != "dense":
+        env.close()
+        raise ValueError(f"reward_type={reward_type!r} needs goal_conditioned=True (the flat observation's reward is "
+                         "dense)")
+    return env
+
+
+make_arm_env.metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}  # ArmEnv's, for gym.make
 
 
 def make(env_id: str, **kwargs: Any) -> gym.Env:
@@ -41,4 +61,4 @@ def make(env_id: str, **kwargs: Any) -> gym.Env:
 
 register()
 
-__all__ = ["ENV_IDS", "make", "register"]
+__all__ = ["ENV_IDS", "make", "make_arm_env", "register"]
