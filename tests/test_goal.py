@@ -100,3 +100,10 @@ def test_bad_options_are_refused_by_name():
         gym.make("smgym/Panda-Reach-v0", backend="kinematic", reward_type="sparse")
     with pytest.raises(ValueError, match="unknown reward_type 'shaped'"):
         gym.make("smgym/Panda-Reach-v0", backend="kinematic", goal_conditioned=True, reward_type="shaped")
+
+
+def test_the_entry_point_tells_gym_make_the_environments_render_modes():
+    from smgym.envs import make_arm_env
+    from smgym.envs.arm_env import ArmEnv
+
+    assert make_arm_env.metadata == ArmEnv.metadata
