@@ -40,8 +40,7 @@ def evaluate(env_id: str, spec: str, filt: str, episodes: int, seed: int, env_kw
     from smgym.wrappers import SafetyFilter
 
     if not policies.is_source(spec):  # the run's own observation form (goal_conditioned, reward_type)
-        trained = policies.run_config(spec)["config"].get("env_kwargs", {})
-        env_kwargs = {**{k: v for k, v in trained.items() if k != "backend"}, **env_kwargs}
+        env_kwargs = {**policies.observation_kwargs(spec), **env_kwargs}
     env = gym.make(env_id, **env_kwargs)
     policy, mode = load_policy(spec, env)
     if filt != "none":

@@ -44,6 +44,12 @@ def run_config(run: Path) -> dict:
     return meta
 
 
+def observation_kwargs(run: Path) -> dict:
+    """The ``gym.make`` keywords of a run's ``env_kwargs`` that shape its observation (all but the backend, e.g.
+    ``goal_conditioned``): an environment to load or evaluate the run in needs them."""
+    return {k: v for k, v in run_config(run)["config"].get("env_kwargs", {}).items() if k != "backend"}
+
+
 def fingerprint(run: Path) -> str:
     """The first 16 hex digits of the SHA-256 of a run's ``policy.pt``: which weights a result came from."""
     return hashlib.sha256((Path(run) / "policy.pt").read_bytes()).hexdigest()[:16]

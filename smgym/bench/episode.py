@@ -14,7 +14,7 @@ from typing import Any
 
 from .. import policies
 from ..metrics import play
-from .spec import source_spec
+from .spec import make_kwargs, source_spec
 
 
 @lru_cache(maxsize=32)
@@ -24,8 +24,8 @@ def _weights(path: str, weights: str):
 
     import smgym  # noqa: F401
 
-    cfg = policies.run_config(path)["config"]
-    env = gym.make(cfg["env"], **{**cfg.get("env_kwargs", {}), "backend": "kinematic"})  # its observation's form
+    env = gym.make(policies.run_config(path)["config"]["env"], **policies.observation_kwargs(path),
+                   backend="kinematic")
     try:
         return policies.load(path, env)
     finally:
@@ -40,9 +40,8 @@ def make(config: dict) -> tuple[Any, Any]:
 
     from ..wrappers import SafetyFilter
 
-    e, src, f = config["env"], config["source"], config["filter"]
-    kwargs = {**({"backend": e["backend"]} if e["backend"] else {}), **e["kwargs"], **config["faults"]["kwargs"]}
-    env = gym.make(e["id"], **kwargs)
+    src, f = config["source"], config["filter"]
+    env = gym.make(config["env"]["id"], **make_kwargs(config))
     if src["source"] == "run":
         policy = _weights(src["path"], src["weights"])
         policies.check_spaces(policy, env, src["path"])

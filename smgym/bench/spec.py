@@ -76,9 +76,6 @@ class EnvEntry:
     seeds: tuple[int, ...]
     episodes: int
 
-    def make_kwargs(self) -> dict:
-        """The ``gym.make`` keywords (backend included when given)."""
-        return {**({"backend": self.backend} if self.backend else {}), **self.kwargs}
 
 
 @dataclass(frozen=True)
@@ -116,6 +113,12 @@ class Cell:
                 cfg["key"] = episode_key(cfg)
                 out.append(cfg)
         return out
+
+
+def make_kwargs(config: dict) -> dict:
+    """The ``gym.make`` keywords of an episode or cell config: its backend (when given), keywords and faults."""
+    e = config["env"]
+    return {**({"backend": e["backend"]} if e["backend"] else {}), **e["kwargs"], **config["faults"]["kwargs"]}
 
 
 def source_spec(source: dict) -> str:
@@ -163,7 +166,7 @@ class Spec:
             first = cells[0]
             env = None
             try:
-                env = gym.make(first.env.id, **first.env.make_kwargs(), **first.faults[1])
+                env = gym.make(first.env.id, **make_kwargs(first.config()))
                 loaded = set()
                 for cell in cells:
                     cfg = cell.config()

@@ -58,7 +58,7 @@ class Loop:
         n, N = robot.n, constraints.size
         self._applied, self._rated, self.peak = np.empty(n), np.empty(n), np.empty(N)
         self._corr, self._prev_corr, self._jump = np.zeros(n), np.zeros(n), np.empty(n)
-        self.violated, self.chatter, self.corrected, self._corrected = 0, 0.0, 0, False
+        self.violated, self.chatter, self.corrected, self._correcting = 0, 0.0, 0, False
         self._state = ArmState(None, None, 0.0, None, None, None, None, None)
         self.kin = self.ev = None
         self.step = 0
@@ -68,7 +68,7 @@ class Loop:
         """Read the backend's (reset) state: kinematics and constraints at t = 0. Returns the filter's view of it."""
         self.step = 0
         self._prev_corr.fill(0.0)
-        self._corrected = False
+        self._correcting = False
         q, qd = self.backend.read()
         self.kin = kin = self.robot.forward(q)
         self.ev = ev = self.constraints.evaluate(kin, 0.0)
@@ -94,7 +94,7 @@ class Loop:
         speed_clipped = filter_ns = k = violated = corrected_periods = 0
         tol2, slow = CORRECTED**2, 1.0 - CORRECTED
         corr, prev, jump, subtract = self._corr, self._prev_corr, self._jump, np.subtract
-        corrected = self._corrected
+        correcting = self._correcting  # whether c_(k-1) is non-zero
         peak = self.peak
         peak.fill(-np.inf)
         q, qd = read()
@@ -121,12 +121,12 @@ class Loop:
                 if float(corr @ corr) > tol2 or scale < slow:
                     corrected_periods += 1
                 corr, prev = prev, corr
-                corrected = True
+                correcting = True
             else:
-                if corrected:  # c_k = 0 after a correction
+                if correcting:  # c_k = 0 after a correction
                     chatter += float(prev @ prev)
                     prev.fill(0.0)
-                    corrected = False
+                    correcting = False
                 if scale < slow:
                     corrected_periods += 1
             if faults is not None:
@@ -150,7 +150,7 @@ class Loop:
                 break
         self.kin, self.ev, self.step = kin, ev, step
         self.last_qdot = qdot.copy()
-        self._corr, self._prev_corr, self._corrected = corr, prev, corrected
+        self._corr, self._prev_corr, self._correcting = corr, prev, correcting
         self.violated, self.chatter, self.corrected = violated, chatter, corrected_periods
         return cost, float(worst), speed_clipped, filter_ns, k
 
