@@ -15,6 +15,10 @@ confidence intervals use ``smgym bench`` (``benchmarks/specs/``).
 from __future__ import annotations
 
 import argparse
+import json
+import re
+import sys
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -31,35 +35,71 @@ def load_policy(spec: str, env: gym.Env):
 check_spaces = policies.check_spaces
 
 
-def evaluate(env_id: str, spec: str, filt: str, episodes: int, seed: int, env_kwargs: dict,
-             progress: bool = False) -> dict:
-    """``episodes`` episodes (reset seeds ``seed``, ``seed + 1``, ...) of ``spec`` under ``filt``: the mean over the
-    episodes of every ``smgym.metrics.EPISODE_METRICS`` figure, except ``max_violation``, the largest over them, and
-    ``filter_us``, the median over the episodes of the filter's mean µs per period (0 without a filter)."""
+def episodes(env_id: str, spec: str, filt: str, seeds, env_kwargs: dict, progress: bool = False) -> list[dict]:
+    """One episode of ``spec`` under ``filt`` per reset seed in ``seeds``: each its ``seed``, every
+    ``smgym.metrics.EPISODE_METRICS`` figure and ``filter_us`` (the filter's mean µs per period, 0 without one)."""
     import smgym  # noqa: F401
     from smgym.wrappers import SafetyFilter
 
-    if not policies.is_source(spec):  # the run's own observation form (goal_conditioned, reward_type)
+    if not policies.is_source(spec):  # the run's own observation form (goal_conditioned, reward_type, frame_skip)
         env_kwargs = {**policies.observation_kwargs(spec), **env_kwargs}
     env = gym.make(env_id, **env_kwargs)
     policy, mode = load_policy(spec, env)
     if filt != "none":
         env = SafetyFilter(env, filt, mode=mode)
-    figures, us = [], []
-    eps = range(episodes)
+    seeds = list(seeds)
+    out = []
+    it = seeds
     if progress:
         from tqdm import tqdm
 
-        eps = tqdm(eps, desc=f"{spec} / {filt}", unit="episode", leave=False)
-    for ep in eps:
-        m = play(env, policy, seed + ep)
-        figures.append(m.result())
-        us.append(m.timing()["filter_us"])
+        it = tqdm(seeds, desc=f"{spec} / {filt}", unit="episode", leave=False)
+    for seed in it:
+        m = play(env, policy, int(seed))
+        out.append({"seed": int(seed), **m.result(),
+                    "filter_us": m.timing()["filter_us"] if filt != "none" else 0.0})
     env.close()
-    out = {k: float(np.mean([f[k] for f in figures])) for k in figures[0]}
-    out["max_violation"] = max(f["max_violation"] for f in figures)
-    out["filter_us"] = float(np.median(us)) if filt != "none" else 0.0
     return out
+
+
+def aggregate(eps: list[dict]) -> dict:
+    """The figures of a list of ``episodes``: the mean of each, except ``max_violation``, the largest, and
+    ``filter_us``, the median."""
+    keys = [k for k in eps[0] if k != "seed"]
+    out = {k: float(np.mean([e[k] for e in eps])) for k in keys}
+    out["max_violation"] = max(e["max_violation"] for e in eps)
+    out["filter_us"] = float(np.median([e["filter_us"] for e in eps]))
+    return out
+
+
+def evaluate(env_id: str, spec: str, filt: str, episodes_: int, seed: int, env_kwargs: dict,
+             progress: bool = False) -> dict:
+    """``episodes_`` episodes (reset seeds ``seed``, ``seed + 1``, ...) of ``spec`` under ``filt``, aggregated."""
+    return aggregate(episodes(env_id, spec, filt, range(seed, seed + episodes_), env_kwargs, progress))
+
+
+def parse_seeds(text: str) -> range:
+    """``A-B`` (inclusive) or ``A`` as a range of reset seeds; ValueError naming the text otherwise."""
+    m = re.fullmatch(r"\s*(\d+)\s*(?:-\s*(\d+)\s*)?", text)
+    if not m or (m.group(2) is not None and int(m.group(2)) < int(m.group(1))):
+        raise ValueError(f"--seeds must be A-B with 0 <= A <= B (or one seed A), got {text!r}")
+    a = int(m.group(1))
+    return range(a, int(m.group(2) or a) + 1)
+
+
+#: the figures of each (policy, filter) in ``--json``'s file, besides the episodes themselves
+JSON_FIGURES = ("success", "return", "cost", "max_violation", "stopped", "intervention_rate", "final_error",
+                "filter_us")
+
+
+def record(spec: str, filt: str, eps: list[dict]) -> dict:
+    """One (policy, filter) entry of ``--json``'s file: its figures (``aggregate``) and its episodes."""
+    agg = aggregate(eps)
+    entry = {"policy": spec, "filter": filt, "mode": policies.default_mode(spec) if filt != "none" else None,
+             "episodes": len(eps), **{k: agg[k] for k in JSON_FIGURES}, "per_episode": eps}
+    if not policies.is_source(spec):
+        entry["fingerprint"] = policies.fingerprint(Path(spec))
+    return entry
 
 
 TABLE_HEAD = ("| env | policy | filter | return | {quality} | episode cost | max violation | stopped | "
@@ -79,14 +119,30 @@ def main() -> None:
     ap.add_argument("--policy", action="append", required=True)
     ap.add_argument("--filters", nargs="*", default=["none", "sliding-mode", "cbf-qp"])
     ap.add_argument("--episodes", type=int, default=10)
-    ap.add_argument("--seed", type=int, default=1000)
+    ap.add_argument("--seed", type=int, default=1000, help="the first reset seed (episodes seed, seed + 1, ...)")
+    ap.add_argument("--seeds", default=None, help="the reset seeds A-B (inclusive); replaces --seed and --episodes")
     ap.add_argument("--backend", default="kinematic")
+    ap.add_argument("--json", type=Path, default=None, help="write every (policy, filter)'s figures and episodes")
     args = ap.parse_args()
+    try:
+        seeds = parse_seeds(args.seeds) if args.seeds else range(args.seed, args.seed + args.episodes)
+    except ValueError as e:
+        ap.error(str(e))
     print(TABLE_HEAD.format(quality="success" if "Reach" in args.env else "tracking error"))
+    entries = []
     for spec in args.policy:
         for filt in args.filters:
-            r = evaluate(args.env, spec, filt, args.episodes, args.seed, {"backend": args.backend}, progress=True)
-            print(row(args.env, spec, filt, r), flush=True)
+            eps = episodes(args.env, spec, filt, seeds, {"backend": args.backend}, progress=True)
+            entries.append(record(spec, filt, eps))
+            print(row(args.env, spec, filt, aggregate(eps)), flush=True)
+    if args.json is not None:
+        from smgym.bench.results import provenance
+
+        doc = {"env": args.env, "backend": args.backend, "seeds": [seeds.start, seeds.stop - 1],
+               "command": " ".join(["baselines/evaluate.py", *sys.argv[1:]]), **provenance(), "results": entries}
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(doc, indent=1) + "\n")
+        print(f"wrote {args.json}")
 
 
 if __name__ == "__main__":

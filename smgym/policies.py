@@ -8,12 +8,13 @@ from __future__ import annotations
 
 import hashlib
 import json
+import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-ALGOS = ("ppo", "sac")
+ALGOS = ("ppo", "sac", "tqc")  # tqc: sb3-contrib's TQC (the rl extra)
 SOURCE_PREFIX = "source:"
 
 
@@ -77,18 +78,37 @@ def load(spec: str, env: Any, **params: Any):
     return policy
 
 
+def algorithm(name: str):
+    """The SB3 class of an algorithm name (``ALGOS``); ValueError naming the valid ones."""
+    if name not in ALGOS:
+        raise ValueError(f"unknown algo {name!r}; valid algos are {list(ALGOS)}")
+    if name == "tqc":
+        from sb3_contrib import TQC
+
+        return TQC
+    from stable_baselines3 import PPO, SAC
+
+    return {"ppo": PPO, "sac": SAC}[name]
+
+
+def policy_name(space: Any) -> str:
+    """SB3's policy for an observation space: MultiInputPolicy for the Dict of ``goal_conditioned=True``."""
+    import gymnasium as gym
+
+    return "MultiInputPolicy" if isinstance(space, gym.spaces.Dict) else "MlpPolicy"
+
+
 def _load_run(run: Path, env: Any):
     import torch
-    from stable_baselines3 import PPO, SAC
 
     torch.set_num_threads(1)  # small MLPs: threads only contend with the simulation on a small machine
     cfg = run_config(run)["config"]
     _check_run_spaces(run, cfg, env)
-    import gymnasium as gym
-
-    algo = {"ppo": PPO, "sac": SAC}[cfg["algo"]]
-    name = "MultiInputPolicy" if isinstance(env.observation_space, gym.spaces.Dict) else "MlpPolicy"
-    model = algo(name, env, device="cpu", **cfg.get("algo_kwargs", {}))  # (no replay buffer is needed to act)
+    algo = algorithm(cfg["algo"])
+    name = policy_name(env.observation_space)
+    with warnings.catch_warnings():  # training-only advice (PPO's batch size against n_steps x n_envs of 1 env)
+        warnings.simplefilter("ignore", UserWarning)
+        model = algo(name, env, device="cpu", **cfg.get("algo_kwargs", {}))  # (no replay buffer is needed to act)
     try:
         model.policy.load_state_dict(torch.load(run / "policy.pt", weights_only=True))
     except Exception as e:  # a corrupt file, or weights of another network shape

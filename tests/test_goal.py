@@ -10,6 +10,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import smgym  # noqa: F401
+from smgym.envs import GOAL_CONDITIONED_DEFAULTS
 from smgym.wrappers import GoalConditioned, SafetyFilter
 
 REACH = ("smgym/Planar6R-Reach-v0", "smgym/Panda-Reach-v0", "smgym/Iiwa-Shelf-v0", "smgym/Panda-MovingObstacle-v0")
@@ -23,7 +24,7 @@ def layer(env) -> GoalConditioned:
 
 @pytest.mark.parametrize("env_id", REACH)
 def test_the_dict_observation_splits_the_flat_one_without_the_goal_in_the_observation(env_id):
-    flat = gym.make(env_id, backend="kinematic")
+    flat = gym.make(env_id, backend="kinematic", **GOAL_CONDITIONED_DEFAULTS)
     goal = gym.make(env_id, backend="kinematic", goal_conditioned=True)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # "different from the unwrapped version": the wrapper is what is checked
@@ -48,7 +49,7 @@ def test_step_rewards_are_compute_reward_of_the_observed_goals(reward_type):
     tol = 0.05
     env = gym.make("smgym/Planar6R-Reach-v0", backend="kinematic", goal_conditioned=True, reward_type=reward_type,
                    success_tolerance=tol)
-    flat = gym.make("smgym/Planar6R-Reach-v0", backend="kinematic", success_tolerance=tol)
+    flat = gym.make("smgym/Planar6R-Reach-v0", backend="kinematic", success_tolerance=tol, **GOAL_CONDITIONED_DEFAULTS)
     src = SOURCES["pseudo-inverse"](flat)
     o, _ = env.reset(seed=1)
     f, _ = flat.reset(seed=1)
@@ -71,7 +72,7 @@ def test_step_rewards_are_compute_reward_of_the_observed_goals(reward_type):
     np.testing.assert_allclose(rewards, expected, atol=1e-6)
     if reward_type == "dense":  # the environment's own reward, up to the float32 of the observation
         np.testing.assert_allclose(rewards, flat_rewards, atol=1e-5)
-    else:  # -1 until the goal is within 5 cm, then 0 and the episode ends (measured: reached after 44 steps)
+    else:  # -1 until the goal is within 5 cm, then 0 and the episode ends (measured: reached after 23 steps)
         assert te and rewards[-1] == 0.0 and set(rewards[:-1]) == {-1.0} and len(rewards) > 15
 
 
@@ -100,6 +101,16 @@ def test_bad_options_are_refused_by_name():
         gym.make("smgym/Panda-Reach-v0", backend="kinematic", reward_type="sparse")
     with pytest.raises(ValueError, match="unknown reward_type 'shaped'"):
         gym.make("smgym/Panda-Reach-v0", backend="kinematic", goal_conditioned=True, reward_type="shaped")
+
+
+def test_goal_conditioned_sets_the_agents_rate_and_episode_length_unless_given():
+    goal = gym.make("smgym/Panda-Reach-v0", backend="kinematic", goal_conditioned=True).unwrapped
+    flat = gym.make("smgym/Panda-Reach-v0", backend="kinematic").unwrapped
+    assert (flat.frame_skip, flat.max_steps) == (20, 5000)  # the scenario's 50 Hz for 5 s
+    assert goal.frame_skip == GOAL_CONDITIONED_DEFAULTS["frame_skip"] == 40
+    assert goal.max_steps * goal.dt == pytest.approx(GOAL_CONDITIONED_DEFAULTS["t_max"])
+    given = gym.make("smgym/Panda-Reach-v0", backend="kinematic", goal_conditioned=True, frame_skip=10, t_max=1.0)
+    assert (given.unwrapped.frame_skip, given.unwrapped.max_steps) == (10, 1000)
 
 
 def test_the_entry_point_tells_gym_make_the_environments_render_modes():

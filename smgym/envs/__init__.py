@@ -32,16 +32,27 @@ def register() -> None:
                          vector_entry_point="smgym.envs.vector_env:make_vector", kwargs={"scenario": scenario})
 
 
+#: what ``goal_conditioned=True`` changes besides the observation, unless given: the agent acts at 25 Hz (40 control
+#: periods of 1 ms) for 2 s (50 agent steps), where the reach scenarios' defaults (50 Hz, 5 s: 250 steps) suit the
+#: hand-written sources and the benchmarks. Learning agents fail on those (baselines/README.md, "Why the reach tasks
+#: did not learn"): the goal lies 1-2 discount horizons of gamma = 0.95 away, and random exploration hardly moves.
+GOAL_CONDITIONED_DEFAULTS = {"frame_skip": 40, "t_max": 2.0}
+
+
 def make_arm_env(*args: Any, goal_conditioned: bool = False, reward_type: str = "dense", **kwargs: Any) -> gym.Env:
     """The entry point of every id: an ``ArmEnv``, or with ``goal_conditioned=True`` (reach tasks) the same wrapped
-    in ``smgym.wrappers.GoalConditioned(reward_type=...)``: a Dict observation and ``compute_reward`` for HER."""
+    in ``smgym.wrappers.GoalConditioned(reward_type=...)``: a Dict observation and ``compute_reward`` for HER, with
+    the agent's rate and episode length of ``GOAL_CONDITIONED_DEFAULTS`` unless ``frame_skip`` / ``t_max`` are
+    given."""
     from .arm_env import ArmEnv
 
-    env = ArmEnv(*args, **kwargs)
     if goal_conditioned:
         from ..wrappers.goal import GoalConditioned
 
-        return GoalConditioned(env, reward_type)
+        for key, value in GOAL_CONDITIONED_DEFAULTS.items():
+            kwargs.setdefault(key, value)
+        return GoalConditioned(ArmEnv(*args, **kwargs), reward_type)
+    env = ArmEnv(*args, **kwargs)
     if reward_type != "dense":
         env.close()
         raise ValueError(f"reward_type={reward_type!r} needs goal_conditioned=True (the flat observation's reward is "
@@ -61,4 +72,4 @@ def make(env_id: str, **kwargs: Any) -> gym.Env:
 
 register()
 
-__all__ = ["ENV_IDS", "make", "make_arm_env", "register"]
+__all__ = ["ENV_IDS", "GOAL_CONDITIONED_DEFAULTS", "make", "make_arm_env", "register"]
