@@ -1,14 +1,14 @@
 """The baselines' evaluation table and learning curves, from the runs that ``best.toml`` names.
 
     python baselines/report.py [--best baselines/best.toml] [--seeds 1000-1099] [--reuse] [--readme README.md ...]
-    python baselines/report.py --only NAME      (evaluate one entry only, e.g. one per core; then --reuse)
+    python baselines/report.py --only NAME [--jobs 2]     (evaluate one entry only; then --reuse for the report)
 
 For every entry of ``best.toml`` (an environment and an algorithm) and every run it names (raw and safe, one per
 training seed), each policy is evaluated under each filter (none, sliding-mode, CBF-QP; joint mode) on the same
 reset seeds, with ``evaluate.py``'s code: ``scores/<name>.json`` holds every episode (the file ``evaluate.py --json``
-writes, so the table can be recomputed from it or from the committed policies). ``--reuse`` reads those files instead
-of playing again. The report (``results.md``, and the blocks between ``<!-- smgym bench: baselines -->`` markers of
-each ``--readme``) has, per entry:
+writes, so the table can be recomputed from it or from the committed policies). ``--reuse`` reads what those files
+hold (by run folder name and filter) and plays only what they lack. The report (``results.md``, and the blocks
+between ``<!-- smgym bench: baselines -->`` markers of each ``--readme``) has, per entry:
 
 - the evaluation: success, episode cost, max violation and stopped share per training (raw, safe) and filter, mean
   ± std over the training seeds (each seed's figure is the mean over its episodes; max violation, its largest);
@@ -73,24 +73,35 @@ def slug(env_id: str) -> str:
     return env_id.split("/")[-1].lower()
 
 
-def evaluate_env(env: dict, seeds: range, json_path: Path, reuse: bool) -> dict:
-    """Every run of ``env`` under every filter: ``evaluate.record`` entries keyed by (run, filter), from
-    ``json_path`` with ``reuse``, else played and written there."""
+def evaluate_env(env: dict, seeds: range, json_path: Path, reuse: bool, jobs: int = 1) -> dict:
+    """Every run of ``env`` under every filter: ``evaluate.record`` entries keyed by (run, filter). With ``reuse``
+    the (run, filter) pairs already in ``json_path`` are read from it; the others are played (by ``jobs``
+    processes) and the file is written with all of them."""
+    have = {}
     if reuse and json_path.is_file():
-        doc = json.loads(json_path.read_text())
-    else:
-        entries = []
-        for run in env["raw"] + env["safe"]:
-            for filt in FILTERS:
-                eps = evaluate.episodes(env["id"], run, filt, seeds, {"backend": env["backend"]}, progress=True)
-                entries.append(evaluate.record(run, filt, eps))
+        have = {(Path(e["policy"]).name, e["filter"]): e for e in json.loads(json_path.read_text())["results"]}
+    tasks = [(run, filt) for run in env["raw"] + env["safe"] for filt in FILTERS]
+    key = {t: (Path(t[0]).name, t[1]) for t in tasks}
+    todo = [t for t in tasks if key[t] not in have]
+    if todo:
+        args = [(env["id"], run, filt, seeds, {"backend": env["backend"]}, jobs == 1) for run, filt in todo]
+        if jobs > 1:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+
+            with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+                played = list(pool.map(evaluate.episodes, *zip(*args)))
+        else:
+            played = [evaluate.episodes(*a) for a in args]
+        have.update({key[t]: evaluate.record(*t, eps) for t, eps in zip(todo, played)})
         from smgym.bench.results import provenance
 
         doc = {"env": env["id"], "backend": env["backend"], "seeds": [seeds.start, seeds.stop - 1],
-               "command": " ".join(["baselines/report.py", *sys.argv[1:]]), **provenance(), "results": entries}
+               "command": " ".join(["baselines/report.py", *sys.argv[1:]]), **provenance(),
+               "results": [have[key[t]] for t in tasks]}
         json_path.parent.mkdir(parents=True, exist_ok=True)
         json_path.write_text(json.dumps(doc, indent=1) + "\n")
-    return {(Path(e["policy"]).name, e["filter"]): e for e in doc["results"]}
+    return {key[t]: have[key[t]] for t in tasks}
 
 
 def mean_std(values) -> str:
@@ -140,6 +151,11 @@ def late_success(run: Path) -> float:
 
 
 def _success(d) -> np.ndarray:
+    """Each training episode's success: the monitor's ``is_success``, or, in runs whose monitor lacks it (the
+    Iiwa-Shelf PPO runs: train.py recognised reach tasks by their id then), an episode shorter than the longest, since
+    a reach episode terminates only on success (one that succeeds at the time limit's step counts as a failure)."""
+    if "is_success" not in d.dtype.names:
+        return (d["l"] < d["l"].max()).astype(float)
     s = d["is_success"]
     return (s == "True") | (s == True) if s.dtype.kind in "UO" else s.astype(float)  # noqa: E712
 
@@ -182,7 +198,7 @@ def curves(env: dict, png: Path, bins: int = 40) -> None:
     axes[2].set_yscale("symlog", linthresh=1e-3)
     axes[2].set_xlabel("environment steps")
     axes[0].legend()
-    axes[0].set_title(f"{env['label']}: raw and safe training, mean ± std over seeds")
+    axes[0].set_title(f"{env['label']}: raw and safe training, mean ± std over seeds", fontsize=10)
     fig.tight_layout()
     png.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(png, dpi=90)
@@ -191,9 +207,11 @@ def curves(env: dict, png: Path, bins: int = 40) -> None:
 
 def report(envs: list[dict], scores: dict, command: str, seeds: range) -> str:
     """The markdown report (the evaluation and training tables, the curves)."""
-    lines = [f"`{command}`: {len(seeds)} evaluation episodes per policy and filter (reset seeds {seeds.start}-"
-             f"{seeds.stop - 1}), filters in joint mode; mean ± std over the training seeds.", "",
-             *evaluation_table(envs, scores), "", "Training (this 2-core machine, one thread per run):", "",
+    lines = [f"`{command}` (without `--reuse` it plays every episode again): {len(seeds)} evaluation episodes per "
+             f"policy and filter (reset seeds {seeds.start}-{seeds.stop - 1}), filters in joint mode; mean ± std over "
+             "the training seeds.", "",
+             *evaluation_table(envs, scores), "",
+             "Training (this 2-core machine, one thread per run, 2-5 runs and evaluations sharing the cores):", "",
              *training_table(envs), ""]
     for env in envs:
         lines.append(f"![{env['label']}](curves/{env['name']}.png)")
@@ -204,19 +222,21 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--best", type=Path, default=ROOT / "best.toml")
     ap.add_argument("--seeds", default="1000-1099", help="the evaluation's reset seeds A-B")
-    ap.add_argument("--reuse", action="store_true", help="read scores/<env>.json instead of playing the episodes")
+    ap.add_argument("--reuse", action="store_true", help="read scores/<name>.json; play only what it lacks")
     ap.add_argument("--readme", type=Path, action="append", default=[], help="rewrite this README's baselines block")
     ap.add_argument("--only", action="append", default=None, help="evaluate only this entry (its name); no report")
+    ap.add_argument("--jobs", type=int, default=1, help="processes playing the episodes")
     args = ap.parse_args()
     seeds = evaluate.parse_seeds(args.seeds)
     envs = load_best(args.best, args.only)
     if args.only:  # e.g. two processes on two cores, then one --reuse run for the report
         for env in envs:
-            evaluate_env(env, seeds, ROOT / "scores" / f"{env['name']}.json", args.reuse)
+            evaluate_env(env, seeds, ROOT / "scores" / f"{env['name']}.json", args.reuse, args.jobs)
         return
     scores = {}
     for env in envs:
-        scores[env["name"]] = evaluate_env(env, seeds, ROOT / "scores" / f"{env['name']}.json", args.reuse)
+        scores[env["name"]] = evaluate_env(env, seeds, ROOT / "scores" / f"{env['name']}.json", args.reuse,
+                                           args.jobs)
         curves(env, ROOT / "curves" / f"{env['name']}.png")
     command = " ".join(["baselines/report.py", *sys.argv[1:]])
     text = report(envs, scores, command, seeds)

@@ -30,6 +30,7 @@ import os
 import platform
 import sys
 import time
+import warnings
 from pathlib import Path
 
 if sys.version_info >= (3, 11):
@@ -91,7 +92,6 @@ def make_env(cfg: dict, safe: bool, monitor_file: str | None = None, append: boo
     import smgym  # noqa: F401
     from smgym.wrappers import SafetyFilter
 
-    keywords = ("episode_cost", "is_success") if "Reach" in cfg["env"] else ("episode_cost",)
     kwargs = dict(cfg.get("env_kwargs", {}))
     if cfg.get("n_envs"):
         from stable_baselines3.common.vec_env import VecMonitor
@@ -101,16 +101,22 @@ def make_env(cfg: dict, safe: bool, monitor_file: str | None = None, append: boo
         kwargs.pop("backend", None)  # the vector env is kinematic
         if safe:
             kwargs.update(filter="sliding-mode", filter_params={"mode": "joint"})
-        venv = VecEpisodeCost(SB3VecEnv(cfg["env"], cfg["n_envs"], **kwargs))
+        vec = SB3VecEnv(cfg["env"], cfg["n_envs"], **kwargs)
         if monitor_file is not None and append:
             monitor_file = _append_target(monitor_file)
-        return VecMonitor(venv, monitor_file, info_keywords=keywords)
+        return VecMonitor(VecEpisodeCost(vec), monitor_file, info_keywords=monitor_keys(vec.venv.kind))
     from stable_baselines3.common.monitor import Monitor
 
     env = gym.make(cfg["env"], **kwargs)
     if safe:
         env = SafetyFilter(env, mode="joint")
-    return Monitor(EpisodeCost(env), monitor_file, info_keywords=keywords, override_existing=not append)
+    return Monitor(EpisodeCost(env), monitor_file, info_keywords=monitor_keys(env.unwrapped.task.kind),
+                   override_existing=not append)
+
+
+def monitor_keys(kind: str) -> tuple[str, ...]:
+    """The info keys a monitor records per episode: the episode cost, and for reach tasks the success."""
+    return ("episode_cost", "is_success") if kind == "reach" else ("episode_cost",)
 
 
 def _append_target(monitor_file: str) -> str:
@@ -157,7 +163,7 @@ def train(cfg: dict, *, safe: bool, seed: int, out: Path, steps: int | None = No
     else:
         model = algo.load(ckpt / "model.zip", env=env, device="cpu")
         if cfg["algo"] in OFF_POLICY:
-            model.load_replay_buffer(ckpt / "replay.pkl")
+            load_replay_buffer(model, ckpt / "replay.pkl")
         done, cost0, wall0 = int(state["steps"]), float(state["training_cost"]), float(state["wall_s"])
     every = int(cfg.get("checkpoint_every") or max(1000, total // 10))
     tally = CostTally(cost0)
@@ -179,6 +185,14 @@ def train(cfg: dict, *, safe: bool, seed: int, out: Path, steps: int | None = No
     (out / "config.json").write_text(json.dumps(meta, indent=2) + "\n")
     plot_curve(out / "monitor.monitor.csv", out / "curve.png", f"{cfg['env']} {cfg['algo']}{' safe' if safe else ''}")
     return meta
+
+
+def load_replay_buffer(model, path: Path) -> None:
+    """A checkpoint's replay buffer into ``model``. HER's drops the unfinished last episode, as it should: the
+    resumed run starts a new one (its warning about it is silenced)."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="The last trajectory in the replay buffer will be truncated")
+        model.load_replay_buffer(path)
 
 
 def algo_kwargs(cfg: dict) -> dict:

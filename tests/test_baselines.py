@@ -106,7 +106,7 @@ def test_an_interrupted_run_resumes_from_its_checkpoint_with_its_replay_buffer(t
     steps = _monitor_steps(tmp_path)
     assert steps[-1] <= 900 and np.all(np.diff(steps) > 0) and len(steps) >= 900 // 50
     model = SAC.load(tmp_path / "checkpoint" / "model.zip", env=train.make_env(cfg, safe=False), device="cpu")
-    model.load_replay_buffer(tmp_path / "checkpoint" / "replay.pkl")
+    train.load_replay_buffer(model, tmp_path / "checkpoint" / "replay.pkl")
     assert model.num_timesteps == 900 and 900 - 50 < model.replay_buffer.size() <= 900  # measured 898
     with pytest.raises(ValueError, match="holds no checkpoint"):
         train.train(cfg, safe=False, seed=0, out=tmp_path / "new", steps=900, resume=True)
@@ -163,3 +163,16 @@ def test_tqc_with_her_trains_and_its_weights_load(tmp_path, baselines_script):
     assert type(policy).__name__ == "TQC"
     obs, _ = env.reset(seed=0)
     assert env.action_space.contains(policy.predict(obs, deterministic=True)[0])
+
+
+def test_the_monitors_record_success_for_every_reach_task(tmp_path, baselines_script):
+    """Success is recorded by the task's kind, not the id's name (Iiwa-Shelf is a reach task without "Reach")."""
+    train = baselines_script("train")
+    cfg = train.load_config(TRAIN.parent / "configs" / "iiwa-shelf-ppo-vec.toml")
+    vec = train.make_env(cfg, safe=False, monitor_file=str(tmp_path / "m"))
+    assert "is_success" in vec.info_keywords
+    vec.close()
+    one = train.make_env({"env": "smgym/Iiwa-Shelf-v0", "env_kwargs": {"backend": "kinematic"}}, safe=False)
+    assert "is_success" in one.info_keywords
+    track = train.make_env({"env": "smgym/Iiwa-Track-v0", "env_kwargs": {"backend": "kinematic"}}, safe=False)
+    assert track.info_keywords == ("episode_cost",)

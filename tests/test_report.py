@@ -53,6 +53,14 @@ def test_the_report_tables_give_mean_and_std_over_the_seeds(tmp_path, baselines_
     # reusing the JSON gives the same table without playing again
     again = {"p6": report.evaluate_env(envs[0], seeds, tmp_path / "p6.json", reuse=True)}
     assert report.evaluation_table(envs, again) == table
+    # a file holding part of the entry (the raw runs) is completed: only the safe runs are played
+    partial = tmp_path / "part.json"
+    report.evaluate_env({**envs[0], "safe": []}, seeds, partial, reuse=False)
+    before = json.loads(partial.read_text())["results"]
+    full = report.evaluate_env(envs[0], seeds, partial, reuse=True)
+    after = json.loads(partial.read_text())["results"]
+    assert len(before) == 6 and len(after) == len(full) == 12
+    assert after[:6] == before  # the same episodes, timings included (a replay would time the filter anew)
     training = report.training_table(envs)
     raw_row, safe_row = training[2], training[3]
     # training cost, mean ± std (ddof 1) over the seeds: raw 10 and 30, safe 1 and 2
