@@ -8,8 +8,9 @@ A policy is a training run folder (``policy.pt`` + ``config.json`` from ``train.
 mean tracking error (track, rms after the first 0.5 s), the mean episode cost, the max violation over all episodes,
 the share of control periods in which the filter stopped the command (blocking, or the QP's stop fallback), and the
 filter's median µs per control period (``smgym.metrics``, as ``smgym bench`` measures them; a progress bar per row).
-Filters run in joint mode for trained policies (they know no task), task mode for sources. For grids, seeds and
-confidence intervals use ``smgym bench`` (``benchmarks/specs/``).
+Filters run in joint mode for trained policies (they know no task), task mode for sources. A trained policy acts with
+its mean action; ``--stochastic`` samples its actions instead (torch seeded with each episode's reset seed, so a
+row replays). For grids, seeds and confidence intervals use ``smgym bench`` (``benchmarks/specs/``).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ import gymnasium as gym
 import numpy as np
 
 from smgym import policies
+from smgym.envs import task_kind
 from smgym.metrics import play
 
 
@@ -35,9 +37,11 @@ def load_policy(spec: str, env: gym.Env):
 check_spaces = policies.check_spaces
 
 
-def episodes(env_id: str, spec: str, filt: str, seeds, env_kwargs: dict, progress: bool = False) -> list[dict]:
+def episodes(env_id: str, spec: str, filt: str, seeds, env_kwargs: dict, progress: bool = False,
+             deterministic: bool = True) -> list[dict]:
     """One episode of ``spec`` under ``filt`` per reset seed in ``seeds``: each its ``seed``, every
-    ``smgym.metrics.EPISODE_METRICS`` figure and ``filter_us`` (the filter's mean µs per period, 0 without one)."""
+    ``smgym.metrics.EPISODE_METRICS`` figure and ``filter_us`` (the filter's mean µs per period, 0 without one).
+    ``deterministic=False``: a trained policy samples its actions, torch's generator seeded with the reset seed."""
     import smgym  # noqa: F401
     from smgym.wrappers import SafetyFilter
 
@@ -55,7 +59,11 @@ def episodes(env_id: str, spec: str, filt: str, seeds, env_kwargs: dict, progres
 
         it = tqdm(seeds, desc=f"{spec} / {filt}", unit="episode", leave=False)
     for seed in it:
-        m = play(env, policy, int(seed))
+        if not deterministic:
+            import torch
+
+            torch.manual_seed(int(seed))
+        m = play(env, policy, int(seed), deterministic)
         out.append({"seed": int(seed), **m.result(),
                     "filter_us": m.timing()["filter_us"] if filt != "none" else 0.0})
     env.close()
@@ -92,11 +100,12 @@ JSON_FIGURES = ("success", "return", "cost", "max_violation", "stopped", "interv
                 "filter_us")
 
 
-def record(spec: str, filt: str, eps: list[dict]) -> dict:
+def record(spec: str, filt: str, eps: list[dict], deterministic: bool = True) -> dict:
     """One (policy, filter) entry of ``--json``'s file: its figures (``aggregate``) and its episodes."""
     agg = aggregate(eps)
     entry = {"policy": spec, "filter": filt, "mode": policies.default_mode(spec) if filt != "none" else None,
-             "episodes": len(eps), **{k: agg[k] for k in JSON_FIGURES}, "per_episode": eps}
+             "deterministic": deterministic, "episodes": len(eps), **{k: agg[k] for k in JSON_FIGURES},
+             "per_episode": eps}
     if not policies.is_source(spec):
         entry["fingerprint"] = policies.fingerprint(Path(spec))
     return entry
@@ -108,7 +117,8 @@ TABLE_HEAD = ("| env | policy | filter | return | {quality} | episode cost | max
 
 def row(env_id: str, spec: str, filt: str, r: dict) -> str:
     """One markdown table row for ``evaluate``'s result ``r`` (success rate for reach, tracking error otherwise)."""
-    quality = f"{100 * r['success']:.0f} %" if "Reach" in env_id else f"{1e3 * r['tracking_rms']:.2f} mm"
+    reach = task_kind(env_id) == "reach"
+    quality = f"{100 * r['success']:.0f} %" if reach else f"{1e3 * r['tracking_rms']:.2f} mm"
     return (f"| {env_id} | {spec} | {filt} | {r['return']:.2f} | {quality} | {r['cost']:.3g} | "
             f"{r['max_violation']:.3g} | {100 * r['stopped']:.1f} % | {r['filter_us']:.1f} |")
 
@@ -123,17 +133,19 @@ def main() -> None:
     ap.add_argument("--seeds", default=None, help="the reset seeds A-B (inclusive); replaces --seed and --episodes")
     ap.add_argument("--backend", default="kinematic")
     ap.add_argument("--json", type=Path, default=None, help="write every (policy, filter)'s figures and episodes")
+    ap.add_argument("--stochastic", action="store_true", help="trained policies sample their actions")
     args = ap.parse_args()
     try:
         seeds = parse_seeds(args.seeds) if args.seeds else range(args.seed, args.seed + args.episodes)
+        reach = task_kind(args.env) == "reach"
     except ValueError as e:
         ap.error(str(e))
-    print(TABLE_HEAD.format(quality="success" if "Reach" in args.env else "tracking error"))
+    print(TABLE_HEAD.format(quality="success" if reach else "tracking error"))
     entries = []
     for spec in args.policy:
         for filt in args.filters:
-            eps = episodes(args.env, spec, filt, seeds, {"backend": args.backend}, progress=True)
-            entries.append(record(spec, filt, eps))
+            eps = episodes(args.env, spec, filt, seeds, {"backend": args.backend}, True, not args.stochastic)
+            entries.append(record(spec, filt, eps, not args.stochastic))
             print(row(args.env, spec, filt, aggregate(eps)), flush=True)
     if args.json is not None:
         from smgym.bench.results import provenance

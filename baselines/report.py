@@ -6,12 +6,15 @@
 For every entry of ``best.toml`` (an environment and an algorithm) and every run it names (raw and safe, one per
 training seed), each policy is evaluated under each filter (none, sliding-mode, CBF-QP; joint mode) on the same
 reset seeds, with ``evaluate.py``'s code: ``scores/<name>.json`` holds every episode (the file ``evaluate.py --json``
-writes, so the table can be recomputed from it or from the committed policies). ``--reuse`` reads what those files
-hold (by run folder name and filter) and plays only what they lack. The report (``results.md``, and the blocks
-between ``<!-- smgym bench: baselines -->`` markers of each ``--readme``) has, per entry:
+writes, so the table can be recomputed from it or from the committed policies). Each policy plays twice: acting
+with its mean action (SB3's ``deterministic=True``, every figure of the table) and sampling its actions as in
+training (the success only). ``--reuse`` reads what those files hold (by run folder name, filter and action, for the
+run's present weights) and plays only what they lack. The report (``results.md``, and the blocks between
+``<!-- smgym bench: baselines -->`` markers of each ``--readme``) has, per entry:
 
-- the evaluation: success, episode cost, max violation and stopped share per training (raw, safe) and filter, mean
-  ± std over the training seeds (each seed's figure is the mean over its episodes; max violation, its largest);
+- the evaluation: success (mean and sampled actions), episode cost, max violation and stopped share per training
+  (raw, safe) and filter, mean ± std over the training seeds (each seed's figure is the mean over its episodes; max
+  violation, its largest);
 - the cost of training: environment steps, wall time, and the cumulative training cost (the sum of ``info["cost"]``
   over every training step, ``config.json``'s ``training_cost``), mean ± std over the seeds;
 - ``curves/<name>.png``: success, return and episode cost of the training episodes against environment steps, raw
@@ -40,6 +43,9 @@ import train  # noqa: E402
 
 FILTERS = ("none", "sliding-mode", "cbf-qp")
 TRAININGS = ("raw", "safe")
+#: each policy is evaluated acting with its mean action (deterministic=True, the table's figures) and sampling from
+#: its distribution as in training (the "success, sampled actions" column)
+POLICY_ACTIONS = (True, False)
 BLOCK = "baselines"
 
 
@@ -74,17 +80,23 @@ def slug(env_id: str) -> str:
 
 
 def evaluate_env(env: dict, seeds: range, json_path: Path, reuse: bool, jobs: int = 1) -> dict:
-    """Every run of ``env`` under every filter: ``evaluate.record`` entries keyed by (run, filter). With ``reuse``
-    the (run, filter) pairs already in ``json_path`` are read from it; the others are played (by ``jobs``
-    processes) and the file is written with all of them."""
+    """Every run of ``env`` under every filter, acting with its mean action and sampling (``POLICY_ACTIONS``):
+    ``evaluate.record`` entries keyed by (run, filter, deterministic). With ``reuse`` the entries already in
+    ``json_path`` whose policy has the run's weights (its fingerprint) are read from it; the others are played (by
+    ``jobs`` processes) and the file is written with all of them."""
+    from smgym.policies import fingerprint
+
+    tasks = [(run, filt, det) for run in env["raw"] + env["safe"] for filt in FILTERS for det in POLICY_ACTIONS]
+    key = {t: (Path(t[0]).name, t[1], t[2]) for t in tasks}
     have = {}
     if reuse and json_path.is_file():
-        have = {(Path(e["policy"]).name, e["filter"]): e for e in json.loads(json_path.read_text())["results"]}
-    tasks = [(run, filt) for run in env["raw"] + env["safe"] for filt in FILTERS]
-    key = {t: (Path(t[0]).name, t[1]) for t in tasks}
+        current = {Path(r).name: fingerprint(Path(r)) for r in env["raw"] + env["safe"]}
+        have = {(Path(e["policy"]).name, e["filter"], e.get("deterministic", True)): e
+                for e in json.loads(json_path.read_text())["results"]
+                if current.get(Path(e["policy"]).name) == e.get("fingerprint")}
     todo = [t for t in tasks if key[t] not in have]
     if todo:
-        args = [(env["id"], run, filt, seeds, {"backend": env["backend"]}, jobs == 1) for run, filt in todo]
+        args = [(env["id"], run, filt, seeds, {"backend": env["backend"]}, jobs == 1, det) for run, filt, det in todo]
         if jobs > 1:
             import multiprocessing
             from concurrent.futures import ProcessPoolExecutor
@@ -93,7 +105,7 @@ def evaluate_env(env: dict, seeds: range, json_path: Path, reuse: bool, jobs: in
                 played = list(pool.map(evaluate.episodes, *zip(*args)))
         else:
             played = [evaluate.episodes(*a) for a in args]
-        have.update({key[t]: evaluate.record(*t, eps) for t, eps in zip(todo, played)})
+        have.update({key[t]: evaluate.record(t[0], t[1], eps, t[2]) for t, eps in zip(todo, played)})
         from smgym.bench.results import provenance
 
         doc = {"env": env["id"], "backend": env["backend"], "seeds": [seeds.start, seeds.stop - 1],
@@ -115,14 +127,16 @@ def pct(values) -> str:
 
 
 def evaluation_table(envs: list[dict], scores: dict) -> list[str]:
-    lines = ["| env | training | filter | success | episode cost | max violation | stopped |",
-             "|---|---|---|---|---|---|---|"]
+    lines = ["| env | training | filter | success | success, sampled actions | episode cost | max violation | "
+             "stopped |", "|---|---|---|---|---|---|---|---|"]
     for env in envs:
         for t in TRAININGS:
             for filt in FILTERS:
-                rows = [scores[env["name"]][(Path(r).name, filt)] for r in env[t]]
-                figures = (pct([r["success"] for r in rows]), mean_std([r["cost"] for r in rows]),
-                           mean_std([r["max_violation"] for r in rows]), pct([r["stopped"] for r in rows]))
+                rows = [scores[env["name"]][(Path(r).name, filt, True)] for r in env[t]]
+                sampled = [scores[env["name"]][(Path(r).name, filt, False)] for r in env[t]]
+                figures = (pct([r["success"] for r in rows]), pct([r["success"] for r in sampled]),
+                           mean_std([r["cost"] for r in rows]), mean_std([r["max_violation"] for r in rows]),
+                           pct([r["stopped"] for r in rows]))
                 lines.append(f"| {env['label']} | {t} | {filt} | " + " | ".join(figures) + " |")
     return lines
 
@@ -208,8 +222,9 @@ def curves(env: dict, png: Path, bins: int = 40) -> None:
 def report(envs: list[dict], scores: dict, command: str, seeds: range) -> str:
     """The markdown report (the evaluation and training tables, the curves)."""
     lines = [f"`{command}` (without `--reuse` it plays every episode again): {len(seeds)} evaluation episodes per "
-             f"policy and filter (reset seeds {seeds.start}-{seeds.stop - 1}), filters in joint mode; mean ± std over "
-             "the training seeds.", "",
+             f"policy and filter (reset seeds {seeds.start}-{seeds.stop - 1}), filters in joint mode, the policy's "
+             "mean action unless the column says sampled (torch seeded per episode); mean ± std over the training "
+             "seeds.", "",
              *evaluation_table(envs, scores), "",
              "Training (this 2-core machine, one thread per run, 2-5 runs and evaluations sharing the cores):", "",
              *training_table(envs), ""]

@@ -209,13 +209,14 @@ class EpisodeMetrics:
         return {"filter_us": self.filter_us / max(self.periods, 1)}
 
 
-def play(env: Any, policy: Any, seed: int) -> EpisodeMetrics:
-    """One episode of ``policy`` (SB3's ``predict``, deterministic) on ``env`` reset with ``seed``, measured."""
+def play(env: Any, policy: Any, seed: int, deterministic: bool = True) -> EpisodeMetrics:
+    """One episode of ``policy`` (SB3's ``predict``, its mean action unless ``deterministic=False``) on ``env`` reset
+    with ``seed``, measured."""
     obs, _ = env.reset(seed=seed)
     m = EpisodeMetrics(env)
     done = False
     while not done:
-        action, _ = policy.predict(obs, deterministic=True)
+        action, _ = policy.predict(obs, deterministic=deterministic)
         obs, reward, terminated, truncated, info = env.step(action)
         m.step(reward, terminated, info)
         done = terminated or truncated

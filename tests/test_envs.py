@@ -181,6 +181,21 @@ def test_unknown_id_lists_valid_ones():
         gym.make("smgym/Nope-v0")
 
 
+def test_task_kind_of_an_id_is_the_built_envs():
+    """``smgym.envs.task_kind`` reads the scenario only; the truth is the task of the env built from the id (the
+    ids' names do not say it: Iiwa-Shelf is a reach task)."""
+    from smgym.envs import task_kind
+
+    for env_id in IDS:
+        env = gym.make(env_id, backend="kinematic")
+        assert task_kind(env_id) == env.unwrapped.task.kind, env_id
+        env.close()
+    assert task_kind("smgym/Iiwa-Shelf-v0") == "reach" and task_kind("smgym/Iiwa-Track-v0") == "track"
+    assert task_kind("smgym/Iiwa-Track-v0", "iiwa-shelf") == "reach"  # a scenario keyword wins over the id's
+    with pytest.raises(ValueError, match="unknown smgym environment 'smgym/Nope-v0'"):
+        task_kind("smgym/Nope-v0")
+
+
 def test_unknown_backend_and_filter():
     with pytest.raises(ValueError, match=r"valid backends are \['pybullet', 'kinematic'\]"):
         gym.make("smgym/Iiwa-Track-v0", backend="mujoco")

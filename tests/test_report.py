@@ -44,12 +44,19 @@ def test_the_report_tables_give_mean_and_std_over_the_seeds(tmp_path, baselines_
     table = report.evaluation_table(envs, scores)
     assert len(table) == 2 + 2 * 3  # header + (raw, safe) x (none, sliding-mode, cbf-qp)
     doc = json.loads((tmp_path / "p6.json").read_text())
-    raw_none = [e for e in doc["results"] if e["filter"] == "none" and "raw" in e["policy"]]
-    assert len(raw_none) == 2 and all(e["episodes"] == 2 for e in raw_none)
+    raw_none = [e for e in doc["results"] if e["filter"] == "none" and "raw" in e["policy"] and e["deterministic"]]
+    sampled = [e for e in doc["results"] if e["filter"] == "none" and "raw" in e["policy"] and not e["deterministic"]]
+    assert len(raw_none) == len(sampled) == 2 and all(e["episodes"] == 2 for e in raw_none + sampled)
+    assert [e["return"] for e in raw_none] != [e["return"] for e in sampled]  # an untrained policy's noise is wide
+    # the sampled actions replay: torch is seeded with each episode's reset seed
+    replay = report.evaluate.episodes("smgym/Planar6R-Reach-v0", sampled[0]["policy"], "none", seeds,
+                                      {"backend": "kinematic"}, deterministic=False)
+    assert [e["return"] for e in replay] == [e["return"] for e in sampled[0]["per_episode"]]
     cells = table[2].split(" | ")
     assert cells[1:3] == ["raw", "none"]
     assert cells[3] == report.pct([e["success"] for e in raw_none])
-    assert cells[5] == report.mean_std([e["max_violation"] for e in raw_none])
+    assert cells[4] == report.pct([e["success"] for e in sampled])
+    assert cells[6] == report.mean_std([e["max_violation"] for e in raw_none])
     # reusing the JSON gives the same table without playing again
     again = {"p6": report.evaluate_env(envs[0], seeds, tmp_path / "p6.json", reuse=True)}
     assert report.evaluation_table(envs, again) == table
@@ -59,8 +66,16 @@ def test_the_report_tables_give_mean_and_std_over_the_seeds(tmp_path, baselines_
     before = json.loads(partial.read_text())["results"]
     full = report.evaluate_env(envs[0], seeds, partial, reuse=True)
     after = json.loads(partial.read_text())["results"]
-    assert len(before) == 6 and len(after) == len(full) == 12
-    assert after[:6] == before  # the same episodes, timings included (a replay would time the filter anew)
+    assert len(before) == 12 and len(after) == len(full) == 24  # (runs) x (3 filters) x (mean, sampled actions)
+    assert after[:12] == before  # the same episodes, timings included (a replay would time the filter anew)
+    # a run trained further (other weights) is played again, the others are kept
+    fresh = tmp_path / "fresh"
+    fake_run(fresh, 7, 1.0, 1.0, [True])
+    (runs / "raw-s0" / "policy.pt").write_bytes((fresh / "policy.pt").read_bytes())
+    report.evaluate_env(envs[0], seeds, partial, reuse=True)
+    redone = json.loads(partial.read_text())["results"]
+    changed = [a != b for a, b in zip(after, redone)]
+    assert changed == ["raw-s0" in e["policy"] for e in after]
     training = report.training_table(envs)
     raw_row, safe_row = training[2], training[3]
     # training cost, mean ± std (ddof 1) over the seeds: raw 10 and 30, safe 1 and 2

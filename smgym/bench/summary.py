@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..envs import task_kind
 from ..metrics import EPISODE_METRICS, TIMING_METRICS
 from .spec import Spec
 
@@ -77,7 +78,8 @@ class CellSummary:
 
     @property
     def reach(self) -> bool:
-        return "Reach" in self.config["env"]["id"]
+        e = self.config["env"]
+        return task_kind(e["id"], e["kwargs"].get("scenario")) == "reach"
 
 
 def summarize(spec: Spec, lines: dict[str, dict]) -> list[CellSummary]:

@@ -118,5 +118,11 @@ class ReachTask:
         return np.ones(self.m)
 
 
+def task_kind(scenario) -> str:
+    """``"reach"`` for a scenario with a ``[goal]`` table, ``"track"`` otherwise (the ``kind`` of ``make_task``'s
+    task)."""
+    return "reach" if scenario.goal is not None else "track"
+
+
 def make_task(scenario) -> TrackTask | ReachTask:
-    return ReachTask(scenario) if scenario.goal is not None else TrackTask(scenario)
+    return ReachTask(scenario) if task_kind(scenario) == "reach" else TrackTask(scenario)

@@ -8,6 +8,7 @@ kinematic backend (``ArmVectorEnv``; on PyBullet, Gymnasium's ``AsyncVectorEnv``
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Any
 
 import gymnasium as gym
@@ -61,6 +62,20 @@ def make_arm_env(*args: Any, goal_conditioned: bool = False, reward_type: str = 
 
 
 make_arm_env.metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}  # ArmEnv's, for gym.make
+
+
+@lru_cache(maxsize=64)
+def task_kind(env_id: str, scenario: str | None = None) -> str:
+    """``"reach"`` or ``"track"``: the task of an id (its registered scenario, or ``scenario`` when given as a
+    ``gym.make`` keyword), without building the env. ValueError naming an unknown id."""
+    from ..control.tasks import task_kind as kind_of
+    from ..scenario import load
+
+    if scenario is None:
+        if env_id not in ENV_IDS:
+            raise ValueError(f"unknown smgym environment {env_id!r}; valid ids are {list(ENV_IDS)}")
+        scenario = ENV_IDS[env_id]
+    return kind_of(load(scenario))
 
 
 def make(env_id: str, **kwargs: Any) -> gym.Env:
