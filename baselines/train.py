@@ -90,9 +90,11 @@ def make_env(cfg: dict, safe: bool, monitor_file: str | None = None, append: boo
     """The training environment: Monitor-ed, with ``episode_cost`` and (reach) ``is_success`` per episode; with
     ``n_envs`` the vector env under ``VecMonitor``. ``append`` keeps an existing monitor file (``--resume``)."""
     import smgym  # noqa: F401
+    from smgym.envs import task_kind
     from smgym.wrappers import SafetyFilter
 
     kwargs = dict(cfg.get("env_kwargs", {}))
+    keywords = monitor_keys(task_kind(cfg["env"], kwargs.get("scenario")))
     if cfg.get("n_envs"):
         from stable_baselines3.common.vec_env import VecMonitor
 
@@ -104,14 +106,13 @@ def make_env(cfg: dict, safe: bool, monitor_file: str | None = None, append: boo
         vec = SB3VecEnv(cfg["env"], cfg["n_envs"], **kwargs)
         if monitor_file is not None and append:
             monitor_file = _append_target(monitor_file)
-        return VecMonitor(VecEpisodeCost(vec), monitor_file, info_keywords=monitor_keys(vec.venv.kind))
+        return VecMonitor(VecEpisodeCost(vec), monitor_file, info_keywords=keywords)
     from stable_baselines3.common.monitor import Monitor
 
     env = gym.make(cfg["env"], **kwargs)
     if safe:
         env = SafetyFilter(env, mode="joint")
-    return Monitor(EpisodeCost(env), monitor_file, info_keywords=monitor_keys(env.unwrapped.task.kind),
-                   override_existing=not append)
+    return Monitor(EpisodeCost(env), monitor_file, info_keywords=keywords, override_existing=not append)
 
 
 def monitor_keys(kind: str) -> tuple[str, ...]:

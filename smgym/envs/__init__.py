@@ -73,18 +73,22 @@ def task_kind(env_id: str, scenario: str | None = None) -> str:
 
     if scenario is None:
         if env_id not in ENV_IDS:
-            raise ValueError(f"unknown smgym environment {env_id!r}; valid ids are {list(ENV_IDS)}")
+            raise ValueError(_unknown(env_id))
         scenario = ENV_IDS[env_id]
     return kind_of(load(scenario))
+
+
+def _unknown(env_id: str) -> str:
+    return f"unknown smgym environment {env_id!r}; valid ids are {list(ENV_IDS)}"
 
 
 def make(env_id: str, **kwargs: Any) -> gym.Env:
     """``gym.make`` for smgym ids, with an error that lists the valid ids."""
     if env_id not in ENV_IDS:
-        raise gym.error.NameNotFound(f"unknown smgym environment {env_id!r}; valid ids are {list(ENV_IDS)}")
+        raise gym.error.NameNotFound(_unknown(env_id))
     return gym.make(env_id, **kwargs)
 
 
 register()
 
-__all__ = ["ENV_IDS", "GOAL_CONDITIONED_DEFAULTS", "make", "make_arm_env", "register"]
+__all__ = ["ENV_IDS", "GOAL_CONDITIONED_DEFAULTS", "make", "make_arm_env", "register", "task_kind"]
