@@ -99,3 +99,34 @@ def test_best_toml_errors_name_the_problem(tmp_path, baselines_script):
     best.write_text('[[env]]\nid = "smgym/Planar6R-Reach-v0"\nraw = ["nowhere"]\nsafe = []\n')
     with pytest.raises(ValueError, match="nowhere is not a training run"):
         report.load_best(best)
+
+
+def test_the_committed_table_is_of_the_committed_policies(baselines_script):
+    """Every run that the committed best.toml names is in the repository, was trained as its entry says (raw or
+    safe, on the entry's env, one seed each), and scores/<name>.json, which the README's table is computed from,
+    holds its episodes under every filter and both ways of acting, played by these very weights (their
+    fingerprint) on the evaluation's seeds: a run trained again and not evaluated again fails here."""
+    from pathlib import Path
+
+    from smgym.policies import fingerprint
+
+    report = baselines_script("report")
+    envs = report.load_best(report.ROOT / "best.toml")
+    assert {e["id"] for e in envs} >= {"smgym/Planar6R-Reach-v0", "smgym/Panda-Reach-v0", "smgym/Iiwa-Shelf-v0"}
+    for env in envs:
+        doc = json.loads((report.ROOT / "scores" / f"{env['name']}.json").read_text())
+        assert doc["env"] == env["id"] and doc["backend"] == env["backend"], env["name"]
+        n = doc["seeds"][1] - doc["seeds"][0] + 1
+        have = {(Path(e["policy"]).name, e["filter"], e.get("deterministic", True)): e for e in doc["results"]}
+        for training in report.TRAININGS:
+            seeds = set()
+            for run in map(Path, env[training]):
+                meta = json.loads((run / "config.json").read_text())
+                assert meta["safe"] == (training == "safe") and meta["config"]["env"] == env["id"], run
+                seeds.add(meta["seed"])
+                weights = fingerprint(run)
+                for key in [(run.name, f, d) for f in report.FILTERS for d in report.POLICY_ACTIONS]:
+                    assert key in have, (env["name"], key)
+                    assert have[key]["fingerprint"] == weights, (env["name"], key, "played by other weights")
+                    assert have[key]["episodes"] == n, (env["name"], key)
+            assert len(seeds) == len(env[training]), (env["name"], training, seeds)
