@@ -226,7 +226,7 @@ def report(envs: list[dict], scores: dict, command: str, seeds: range) -> str:
              "mean action unless the column says sampled (torch seeded per episode); mean ± std over the training "
              "seeds.", "",
              *evaluation_table(envs, scores), "",
-             "Training (this 2-core machine, one thread per run, 2-5 runs and evaluations sharing the cores):", "",
+             "Training (this 2-core machine, one thread per run, 2-6 runs and evaluations sharing the cores):", "",
              *training_table(envs), ""]
     for env in envs:
         lines.append(f"![{env['label']}](curves/{env['name']}.png)")
