@@ -79,6 +79,11 @@ def slug(env_id: str) -> str:
     return env_id.split("/")[-1].lower()
 
 
+def result_key(entry: dict) -> tuple[str, str, bool]:
+    """What a scores/*.json result is of: (run folder name, filter, deterministic)."""
+    return Path(entry["policy"]).name, entry["filter"], entry.get("deterministic", True)
+
+
 def evaluate_env(env: dict, seeds: range, json_path: Path, reuse: bool, jobs: int = 1) -> dict:
     """Every run of ``env`` under every filter, acting with its mean action and sampling (``POLICY_ACTIONS``):
     ``evaluate.record`` entries keyed by (run, filter, deterministic). With ``reuse`` the entries already in
@@ -91,8 +96,7 @@ def evaluate_env(env: dict, seeds: range, json_path: Path, reuse: bool, jobs: in
     have = {}
     if reuse and json_path.is_file():
         current = {Path(r).name: fingerprint(Path(r)) for r in env["raw"] + env["safe"]}
-        have = {(Path(e["policy"]).name, e["filter"], e.get("deterministic", True)): e
-                for e in json.loads(json_path.read_text())["results"]
+        have = {result_key(e): e for e in json.loads(json_path.read_text())["results"]
                 if current.get(Path(e["policy"]).name) == e.get("fingerprint")}
     todo = [t for t in tasks if key[t] not in have]
     if todo:

@@ -117,7 +117,7 @@ def test_the_committed_table_is_of_the_committed_policies(baselines_script):
         doc = json.loads((report.ROOT / "scores" / f"{env['name']}.json").read_text())
         assert doc["env"] == env["id"] and doc["backend"] == env["backend"], env["name"]
         n = doc["seeds"][1] - doc["seeds"][0] + 1
-        have = {(Path(e["policy"]).name, e["filter"], e.get("deterministic", True)): e for e in doc["results"]}
+        have = {report.result_key(e): e for e in doc["results"]}
         for training in report.TRAININGS:
             seeds = set()
             for run in map(Path, env[training]):
