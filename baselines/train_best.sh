@@ -7,7 +7,7 @@
 # config now asks for, continues from its checkpoint (train.py --resume).
 set -e
 cd "$(dirname "$0")/.."
-CONFIGS=${*:-"planar6r-reach-sac-her planar6r-reach-sac-her-sparse panda-reach-sac-her"}
+CONFIGS=${*:-"planar6r-reach-sac-her planar6r-reach-sac-her-sparse panda-reach-sac-her iiwa-shelf-sac-her"}
 for seed in 0 1 2; do
     for cfg in $CONFIGS; do
         echo "$cfg $seed raw"
