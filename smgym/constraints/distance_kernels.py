@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import math
 
-from ..control.kernels import njit, prange
 from ..geometry.closest import round_box, round_round_into
+from ..jit import njit, prange
 
 ROUND, BOX, OTHER = 0, 1, -1
 

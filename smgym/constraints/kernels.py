@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from ..control.kernels import njit, prange
+from ..jit import njit, prange
 from ..robots.chain import PARALLEL
 
 TINY = 1e-12  # m: at a sphere's centre the gradient is undefined (and far from the boundary): |d| >= TINY

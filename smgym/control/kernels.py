@@ -1,5 +1,5 @@
-"""Small per-joint and per-row loops, compiled by numba: those of a filter that knows the joints' limits, and the
-``njit`` that the other compiled modules use.
+"""Small per-joint and per-row loops, compiled by numba (``smgym.jit``): those of a filter that knows the joints'
+limits.
 
 (The distance rows' own loops are in ``smgym.constraints.distance_kernels``.)
 
@@ -16,13 +16,7 @@ from __future__ import annotations
 
 import math
 
-try:
-    from numba import njit, prange
-except ImportError:  # pragma: no cover - numba is a declared dependency; the core still runs without it
-    def njit(*args, **kwargs):
-        return args[0] if args and callable(args[0]) else (lambda f: f)
-
-    prange = range
+from ..jit import njit
 
 INSIDE = 1.0 - 1e-12  # a scaled change stays this far inside the box, so rounding never takes it past
 

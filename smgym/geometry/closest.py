@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from ..control.kernels import njit
+from ..jit import njit
 
 _TINY = 1e-24  # m^2: a segment shorter than 1e-12 m is a point
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..control.kernels import njit
+from ..jit import njit
 
 
 @njit(cache=True, inline="always")

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from ..control.kernels import njit, prange
+from ..jit import njit, prange
 
 
 @njit(cache=True, inline="always")

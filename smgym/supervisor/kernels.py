@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 
-from ..control.kernels import njit, prange
+from ..jit import njit, prange
 from ..resolution.kernels import projector
 
 STOPS = (None, "repeated", "non-transversal", "violation")
