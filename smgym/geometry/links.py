@@ -27,7 +27,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
@@ -38,9 +38,6 @@ from ..robots.urdf import Joint, floats, read_tree  # the joint tree exactly as 
 from .distance import Body, signed_distance
 from .meshes import load_convex
 from .shapes import Box, Capsule, Cylinder, Shape, Sphere
-
-if TYPE_CHECKING:
-    from ..scenario import Scenario
 
 #: the radius (m) of the generated URDFs' link cylinders (``urdf_export.to_urdf``'s default ``link_radius``)
 LINK_RADIUS = 0.04
@@ -354,10 +351,21 @@ def for_robot(chain: SerialChain, urdf: str | Path | None, base_link: str | None
     return capsules(chain, LINK_RADIUS if radius is None else radius)
 
 
-def for_scenario(sc: Scenario, radius: float | None = None) -> tuple[LinkShape, ...]:
-    """The link shapes of a loaded scenario (``smgym.scenario.load``): ``for_robot`` with its base and tip links,
-    its ``fixed_joints`` held, its ``[robot] link_shapes``, and ``radius`` (default the scenario's
-    ``[robot] link_radius``)."""
+class RobotSpec(Protocol):
+    """What ``for_scenario`` reads of a loaded scenario (a ``smgym.scenario.Scenario`` is one; any object with these
+    attributes will do, so that this room does not import the scenario package, which imports it)."""
+
+    raw: Mapping  # the scenario file's tables: its [robot] table's base_link, tip_link and link_shapes
+    robot: SerialChain
+    urdf: Path | None  # None for a parametric model (planar, puma560)
+    fixed_joints: Mapping[str, float]  # rad or m
+    link_radius: float | None  # m
+
+
+def for_scenario(sc: RobotSpec, radius: float | None = None) -> tuple[LinkShape, ...]:
+    """The link shapes of a loaded scenario (``smgym.scenario.load``; any ``RobotSpec``): ``for_robot`` with its
+    base and tip links, its ``fixed_joints`` held, its ``[robot] link_shapes``, and ``radius`` (default the
+    scenario's ``[robot] link_radius``)."""
     spec = sc.raw.get("robot", {})
     return for_robot(sc.robot, sc.urdf, spec.get("base_link"), spec.get("tip_link"), sc.fixed_joints,
                      sc.link_radius if radius is None else radius, spec.get("link_shapes", "collisions"))

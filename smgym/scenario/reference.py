@@ -1,0 +1,30 @@
+"""The ``[reference]`` and ``[controller]`` tables of a tracking scenario: the reference path (a kind of
+``smgym.control.PATHS`` and its parameters, m and rad) and the kinematic controller of eq. (53) (Kp_max in 1/s,
+lambda_dot_max in rad/s of the path parameter)."""
+
+from __future__ import annotations
+
+from ..control import PATHS, KinematicController
+from ..control.paths import Path as RefPath
+from .reader import Reader
+
+
+def read_reference(r: Reader) -> RefPath:
+    kind = r.text("path", choices=tuple(PATHS))
+    cls = PATHS[kind]
+    args = {}
+    for key, size in cls.params.items():
+        gt = 0 if key in cls.positive else None
+        args[key] = r.vec(key, size, gt=gt) if size else r.num(key, gt=gt)
+    with r.building():
+        ref = cls(**args)
+    r.done()
+    return ref
+
+
+def read_controller(r: Reader) -> KinematicController:
+    Kp_max, lambda_dot_max = r.num("Kp_max", gt=0), r.num("lambda_dot_max", gt=0)
+    with r.building():
+        controller = KinematicController(Kp_max, lambda_dot_max)
+    r.done()
+    return controller

@@ -1,0 +1,15 @@
+"""The ``[task]`` table: the task point (a characteristic point of the robot, by name or index) and the axes of its
+position (x, y, z; m) that the reference drives."""
+
+from __future__ import annotations
+
+from ..robots import SerialChain, Task
+from .reader import Reader
+
+
+def read_task(r: Reader, robot: SerialChain) -> Task:
+    point, axes = r.raw("point"), r.texts("axes")
+    with r.building():
+        task = Task.of(robot, point, axes)
+    r.done()
+    return task
