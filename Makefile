@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml Makefile
 
 test: setup
 	$(BIN)/ruff check smgym tests benchmarks baselines
-	MPLBACKEND=Agg $(BIN)/python -m pytest -q
+	MPLBACKEND=Agg $(BIN)/python -m pytest -q -n 2
 
 demo: setup
 	MPLBACKEND=Agg $(BIN)/smgym run paper-6r --json benchmarks/results/paper-6r.json --plot benchmarks/results/paper-6r.png --gif benchmarks/results/paper-6r.gif

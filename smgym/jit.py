@@ -15,4 +15,6 @@ except ImportError:  # pragma: no cover - numba is a declared dependency; the co
 
     prange = range
 
-__all__ = ["njit", "prange"]
+__all__ = ["PARALLEL", "njit", "prange"]
+
+PARALLEL = 64  # robots from which the batched kernels share them among the cores (thread start-up ~10 us)

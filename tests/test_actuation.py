@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import gymnasium as gym
 import numpy as np
 import pybullet as p
@@ -16,6 +14,7 @@ from smgym.envs import ENV_IDS
 from smgym.envs.arm_env import ArmEnv
 from smgym.envs.backends import connect_arm, effort_check
 from smgym.filters import Recording, SlidingModeFilter
+from smgym.supervisor import SlidingModeSupervisor, SupervisorParams
 from smgym.wrappers import SafetyFilter
 
 FRANKA_QDDOT_MAX = [15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0]  # rad/s^2, frankaemika.github.io control_parameters
@@ -65,39 +64,47 @@ def _braking_by_numpy(sigma, grad, dsdt, K, qdot, actual, coef):
 
 
 def test_the_compiled_kernels_match_numpy_and_their_python_source():
-    """smgym.control.kernels against the same formulas as numpy expressions (to 1e-12) and against their own source
-    run as plain Python (bit for bit: what runs without numba); NaN inputs reach the result."""
+    """The rate-limited sample against the same formulas as numpy expressions (to 1e-12): ``toward`` (the change's
+    direction kept within a_max dt), the braking-aware phi of eq. (39) (the supervisor's sample, with an inactive
+    constraint set so that phi is all it does) and ``task_progress``; their source run as plain Python gives the same
+    bits (what runs without numba); NaN inputs reach phi."""
     from smgym.control import kernels
 
     rng = np.random.default_rng(3)
     n, N = 7, 27
     lim = RateLimiter(rng.uniform(1.0, 3.0, n), rng.uniform(5.0, 50.0, n), 1e-3)
+    table = lim.table(0.5)
+    params = SupervisorParams(Ts=1e-3, alpha=100.0, u_plus=1.0, initial="reach")
     for _ in range(20):
         lim.reset(rng.uniform(-1.0, 1.0, n))
         qdot = rng.uniform(-4.0, 4.0, n)
         want = lim.last + min(1.0, 1.0 / np.max(np.abs(qdot - lim.last) / lim.step)) * (qdot - lim.last)
-        got = qdot.copy()
-        s = lim.toward(got)
-        np.testing.assert_allclose(got, np.clip(want, -lim.vmax, lim.vmax), rtol=0, atol=1e-12)
-        assert np.all(np.abs(got - lim.last) <= lim.step) and s == lim.scale <= 1.0
-        sigma, grad, dsdt, K = rng.normal(size=N), rng.normal(size=(N, n)), rng.normal(size=N), rng.uniform(.01, .1, N)
+        got = qdot.copy()[None]
+        s = kernels.toward(got, lim.last[None], 0, table)
+        np.testing.assert_allclose(got[0], np.clip(want, -lim.vmax, lim.vmax), rtol=0, atol=1e-12)
+        assert np.all(np.abs(got[0] - lim.last) <= lim.step) and s <= 1.0
+        if hasattr(kernels.toward, "py_func"):  # compiled: the plain-Python source gives the same bits
+            py = qdot.copy()[None]
+            assert kernels.toward.py_func(py, lim.last[None], 0, table) == s and np.array_equal(py, got)
+        sigma, grad = -rng.uniform(1, 2, N), rng.normal(size=(N, n))
+        dsdt, K = rng.normal(size=N), rng.uniform(.01, .1, N)
+        sup = SlidingModeSupervisor(K, n, params, limiter=lim, brake_share=0.5)
+        lim.reset(got[0])
         lim.measured(rng.uniform(-1.0, 1.0, n))
-        sdot, phi, ahead, top = lim.braking_phi(sigma, grad, dsdt, K, got, 0.5)
+        cmd = rng.uniform(-1.0, 1.0, n) * 0.01 + lim.last  # within reach: q_dot = q_dot_cmd (nothing active)
+        sup.step(sigma, grad, dsdt, None, cmd)
         coef = 1.0 / (2 * 0.5 * lim.acceleration)
-        for a, b in zip((sdot, phi, ahead), _braking_by_numpy(sigma, grad, dsdt, K, got, lim.actual, coef)):
-            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
-        assert top == phi.max()
+        sdot, phi, _ = _braking_by_numpy(sigma, grad, dsdt, K, cmd, lim.actual, coef)
+        np.testing.assert_allclose(sup.info.sigma_dot, sdot, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(sup.info.phi, phi, rtol=1e-12, atol=1e-12)
         J, cmd = rng.normal(size=(3, n)), rng.normal(size=n)
         v = J @ cmd
-        rho = float(np.clip((J @ got) @ v / (v @ v), 0.0, 1.0))
-        assert abs(kernels.task_progress(J, got, cmd, 1.0) - rho) < 1e-12
-        if hasattr(kernels.braking_phi, "py_func"):  # compiled: the plain-Python source gives the same bits
-            out = [np.empty(N) for _ in range(3)]
-            py_top = kernels.braking_phi.py_func(sigma, grad, dsdt, K, got, lim.actual, coef, *out)
-            assert py_top == top and all(np.array_equal(x, y) for x, y in zip(out, (sdot, phi, ahead)))
+        rho = float(np.clip((J @ got[0]) @ v / (v @ v), 0.0, 1.0))
+        assert abs(kernels.task_progress(J[None], 0, got, cmd[None], 1.0) - rho) < 1e-12
     grad[2, 4] = np.nan
-    assert np.isnan(lim.braking_phi(sigma, grad, dsdt, K, got, 0.5)[3])
-    assert kernels.task_progress(J, got, np.zeros(n), 0.7) == 0.7
+    with pytest.raises(ValueError, match=r"grad has non-finite entries at \[\[2, 4\]\]"):
+        sup.step(sigma, grad, dsdt, None, lim.last.copy())
+    assert kernels.task_progress(J[None], 0, got, np.zeros((1, n)), 0.7) == 0.7
 
 
 def test_scenarios_carry_acceleration_limits_and_the_loader_checks_them():
@@ -130,7 +137,7 @@ def test_panda_inertials_replace_the_placeholders(tmp_path):
         p.disconnect(client)
     bad = tmp_path / "bad.toml"
     bad.write_text("[panda_link9]\nmass = 1.0\norigin = [0, 0, 0]\ninertia = [1, 1, 1, 0, 0, 0]\n")
-    text = (Path(scenario.__file__).parents[1] / "envs" / "scenarios" / "panda-reach.toml").read_text()
+    text = scenario.locate("panda-reach").read_text()
     text = text.replace('inertials = "../robots/panda-inertials.toml"', f'inertials = "{bad}"')
     (tmp_path / "s.toml").write_text(text)
     with pytest.raises(scenario.ScenarioError, match="robot.inertials.*no link 'panda_link9'"):
@@ -167,7 +174,7 @@ def test_actuation_defaults_and_errors(tmp_path):
     assert wrapped.filter.limiter is not None
     with pytest.raises(ValueError, match="unknown actuation 'real'"):
         gym.make("smgym/Iiwa-Track-v0", actuation="real")
-    text = (Path(scenario.__file__).parents[1] / "envs" / "scenarios" / "iiwa-track.toml").read_text()
+    text = scenario.locate("iiwa-track").read_text()
     path = tmp_path / "no-acceleration.toml"
     path.write_text(text.replace("\nacceleration = [", "\n# acceleration = ["))
     assert np.isinf(scenario.load(str(path)).robot.limits.acceleration).all()  # a URDF carries none

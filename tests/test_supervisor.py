@@ -12,14 +12,7 @@ import pytest
 from smgym.constraints import ConstraintSet, HalfSpace, JointRange
 from smgym.resolution import Resolver
 from smgym.robots import planar
-from smgym.supervisor import (
-    InitialStateError,
-    MinNormQP,
-    SlidingModeSupervisor,
-    SupervisorParams,
-    pinv,
-    transpose,
-)
+from smgym.supervisor import InitialStateError, MinNormQP, SlidingModeSupervisor, SupervisorParams
 
 TS, ALPHA, K = 5e-4, 100.0, 0.1
 
@@ -141,16 +134,28 @@ def two_rows():
     return rng.normal(size=(2, 5))
 
 
+def two_active_sample(law: str) -> tuple[np.ndarray, np.ndarray]:
+    """One joint-space sample (B = I) with both rows of ``two_rows`` active (phi > 0): L = alpha K nabla sigma^T (eq.
+    42) and the switching action u_SM the law gives."""
+    grad = two_rows()
+    sup = SlidingModeSupervisor([K, K], grad.shape[1], params(law=law, initial="reach"))
+    sup.step(np.array([0.01, 0.02]), grad, np.zeros(2), None, np.zeros(grad.shape[1]))
+    assert sup.info.active.all()
+    return ALPHA * K * grad, sup.info.u
+
+
 def test_transpose_law_is_minus_Lt_ones():
-    L = two_rows()
-    np.testing.assert_allclose(transpose(L), -L.T @ np.ones(2))  # eq. (36)
+    L, u = two_active_sample("transpose")
+    d = -L.T @ np.ones(2)  # eq. (36), at the amplitude u_plus = 1
+    np.testing.assert_allclose(u, d / np.linalg.norm(d), atol=1e-12)
 
 
 def test_pinv_law_decreases_every_active_phi_at_the_same_rate():
-    L = two_rows()
-    d = pinv(L)
-    np.testing.assert_allclose(L @ d, -np.ones(2), atol=1e-12)  # eq. (35): L d = -1_h
-    np.testing.assert_allclose(d, -np.linalg.pinv(L) @ np.ones(2), atol=1e-12)
+    L, u = two_active_sample("pinv")
+    d = -np.linalg.pinv(L) @ np.ones(2)  # eq. (35): L d = -1_h
+    np.testing.assert_allclose(u, d / np.linalg.norm(d), atol=1e-12)
+    Lu = L @ u
+    assert Lu[0] < 0 and Lu[0] == pytest.approx(Lu[1], rel=1e-12)
 
 
 def test_qp_law_is_the_minimum_norm_solution_of_the_inequalities():
@@ -161,7 +166,7 @@ def test_qp_law_is_the_minimum_norm_solution_of_the_inequalities():
     for _ in range(20):
         L = rng.normal(size=(3, 6))
         d = qp(L)
-        assert np.all(L @ d <= -1 + 1e-7)
+        assert d is not None and np.all(L @ d <= -1 + 1e-7)
         best = None
         for mask in range(1, 8):
             rows = [i for i in range(3) if mask >> i & 1]

@@ -13,7 +13,7 @@ import pytest
 from smgym import casestudy, metrics, scenario
 from smgym.cli import main
 from smgym.supervisor import VARIANTS, SlidingModeSupervisor, SupervisorParams
-from smgym.supervisor.variants import AMPLITUDE_MARGIN, InBandAutoRegulation, amplitude
+from smgym.supervisor.variants import AMPLITUDE_MARGIN, ENGAGE
 from smgym.wrappers import SafetyFilter
 
 VARIANT = "in-band"
@@ -102,71 +102,69 @@ def test_unknown_variants_are_refused_naming_the_value(capsys):
 def test_the_variant_reaches_environments_and_the_safety_filter():
     env = gym.make("smgym/Planar6R-Track-v0", backend="kinematic", filter="sliding-mode", variant=VARIANT)
     assert env.unwrapped.scenario.supervisor.variant == VARIANT
-    assert isinstance(env.unwrapped.filter.supervisor.autoregulation, InBandAutoRegulation)
+    assert env.unwrapped.filter.supervisor.params.variant == VARIANT
     wrapped = SafetyFilter(gym.make("smgym/Planar6R-Track-v0", backend="kinematic"), variant=VARIANT)
     sup = wrapped.unwrapped.filter.supervisor
-    assert sup.params.variant == VARIANT and isinstance(sup.autoregulation, InBandAutoRegulation)
+    assert sup.params.variant == VARIANT
     wrapped.reset(seed=0)
     for _ in range(3):
         wrapped.step(np.full(wrapped.action_space.shape, 0.5))
     assert set(VARIANTS) == {VARIANT}
 
 
-def test_amplitude_follows_the_bound_with_its_margin_within_u_plus_and_the_cap():
-    assert amplitude(0.0, 1.0) == 1.0
-    assert amplitude(0.9, 1.0) == pytest.approx(AMPLITUDE_MARGIN * 0.9)
-    assert amplitude(10.0, 1.0) == AMPLITUDE_MARGIN
-    assert amplitude(float("inf"), 2.0) == 2.0 * AMPLITUDE_MARGIN
-    assert amplitude(float("nan"), 1.0) == 1.0
-
-
 G = 5e-4 * 100.0  # Ts alpha_AR of the case studies
-ON, IDX, GRAD = np.array([True]), np.array([0]), np.array([[1.0, 0.0]])
+GRAD = np.array([[1.0, 0.0]])
+LIMIT = ENGAGE * 100.0 * 1.0 / 100.0  # engaged when drive (1 - f_AR) exceeds ENGAGE alpha u_plus / alpha_AR (1/s)
 
 
-def low_f_ar(steps: int) -> InBandAutoRegulation:
-    """The variant's auto-regulation (case-study Ts, alpha, alpha_AR, u_plus) after ``steps`` samples in which one
-    constraint stays unfulfilled and growing, not engaged (f_AR = 1: no release to outrun): the paper's fall."""
-    ar = InBandAutoRegulation(100.0, 5e-4, 1, 100.0, 1.0)
-    for k in range(steps):
-        ar.shape(None, 0.0, ON, IDX, GRAD, np.zeros(2))
-        ar.update(ON, IDX, np.array([1e-3 * (k + 1)]))
-    return ar
+def variant_run(commands, sigmas):
+    """The variant's supervisor (case-study Ts, alpha, alpha_AR, u_plus; one row sigma = q1, K = 0.1, joint space)
+    fed the commands (k, 2) rad/s and the row's values sigma (k,): per sample (f_AR before, after, phi, info)."""
+    p = SupervisorParams(Ts=5e-4, alpha=100.0, u_plus=1.0, alpha_ar=100.0, variant=VARIANT, initial="reach")
+    sup = SlidingModeSupervisor([0.1], 2, p)
+    out = []
+    for cmd, sig in zip(commands, sigmas):
+        f = sup.f_ar
+        sup.step(np.array([sig]), GRAD, np.zeros(1), None, np.asarray(cmd, dtype=float))
+        out.append((f, sup.f_ar, float(sup.info.phi[0]), sup.info))
+    return out
 
 
-def test_engaged_auto_regulation_rises_in_proportion_to_f_and_falls_only_when_the_switching_loses():
-    push = np.array([3.6, 0.0])  # 3.6 1/s: the 6R's sigma7 at full rate
-    ar = low_f_ar(60)
-    f = ar.f
-    assert f == pytest.approx((1 - G) ** 59)  # 0.049: repeated from the second sample on
-    ar.shape(None, 0.0, ON, IDX, GRAD, push)
-    assert ar.engaged  # a paper's release would raise phi by 3.6 (1 - 0.049) = 3.4 times the band (51)
-    assert ar.update(ON, IDX, np.array([1e-3])) is True  # unfulfilled twice ("repeated", for blocking) ...
-    assert ar.f == pytest.approx(f + G * max(f, G) * (1 - f))  # ... but decreasing: item 2's rise, not a fall
-    f = ar.f
-    ar.shape(None, 0.0, ON, IDX, GRAD, push)
-    ar.update(ON, IDX, np.array([1.5e-3]))  # increasing: the reaching condition is lost, the paper's fall
-    assert ar.f == pytest.approx(f * (1 - G))
-
-
-def test_not_engaged_it_is_the_paper_auto_regulation():
-    ar = low_f_ar(14)
-    f = ar.f  # 0.51
-    ar.shape(None, 0.0, ON, IDX, GRAD, np.array([0.5, 0.0]))  # 0.5 (1 - 0.51) < half the band: not engaged
-    assert not ar.engaged
-    ar.update(ON, IDX, np.array([1e-3]))  # decreasing, but the paper's rule: repeated, so it falls
-    assert ar.f == pytest.approx(f * (1 - G))
-    ar.shape(None, 0.0, ON, IDX, GRAD, np.array([0.5, 0.0]))
-    ar.update(~ON, np.array([], dtype=int), np.array([-1e-3]))  # fulfilled: the paper's rise
-    assert ar.f == pytest.approx(f * (1 - G) + G * (1 - f * (1 - G)))
+def test_the_variant_s_auto_regulation_and_amplitude_follow_its_three_rules():
+    """Sample by sample against the rules written out here: not engaged, the paper's Fig. 5 (f falls by Ts alpha_AR
+    (0 - f) while the row is unfulfilled twice); engaged (drive (1 - f_AR) > ENGAGE alpha u_plus / alpha_AR), item 1
+    (f falls only when phi does not decrease) and item 2 (else f rises by Ts alpha_AR max(f, Ts alpha_AR) (1 - f)),
+    and item 3, ||u_SM|| = AMPLITUDE_MARGIN u^phi within [u_plus, AMPLITUDE_MARGIN u_plus]."""
+    k = 60
+    cmds = [np.zeros(2)] * k + [np.array([3.6, 0.0])] * 40  # 3.6 1/s: the 6R's sigma7 at full rate
+    sigmas = list(0.2 + 1e-3 * np.arange(k)) + list(0.25 + 0.02 * np.sin(np.arange(40)))
+    rows = variant_run(cmds, sigmas)
+    engaged = rises = falls = 0
+    for j, (f0, f1, phi, info) in enumerate(rows):
+        assert info.active[0]
+        drive = float(GRAD[0] @ cmds[j])
+        assert info.engaged == (drive * (1.0 - f0) > LIMIT)
+        repeated = j > 0
+        if not info.engaged:
+            want = f0 + G * ((0.0 if repeated else 1.0) - f0)
+        elif phi >= rows[j - 1][2]:  # item 1: unfulfilled twice and not decreasing
+            want, falls = f0 * (1.0 - G), falls + 1
+        else:  # item 2
+            want, rises = f0 + G * max(f0, G) * (1.0 - f0), rises + 1
+        assert f1 == pytest.approx(want, rel=1e-12), j
+        amp = min(AMPLITUDE_MARGIN, max(1.0, AMPLITUDE_MARGIN * info.u_lower)) if info.engaged else 1.0
+        assert np.linalg.norm(info.u) == pytest.approx(amp, rel=1e-12), j
+        engaged += info.engaged
+    assert rows[k - 1][0] == pytest.approx((1 - G) ** (k - 2))  # the paper's fall: repeated from the second sample on
+    assert engaged == 40 and rises >= 10 and falls >= 10, (engaged, rises, falls)
 
 
 def test_the_supervisor_builds_the_variant_and_estimates_the_bound_it_needs():
     p = SupervisorParams(Ts=5e-4, alpha=100.0, u_plus=1.0, alpha_ar=100.0, report_bound=False, variant=VARIANT)
-    args = (np.array([-1e-3]), GRAD, np.zeros(1), np.eye(2), np.array([1.0, 0.0]))  # phi = 0.099 > 0: active
+    args = (np.array([-1e-3]), GRAD, np.zeros(1), None, np.array([1.0, 0.0]))  # phi = 0.099 > 0: active
     sup = SlidingModeSupervisor([0.1], 2, p)
     sup.step(*args)
-    assert isinstance(sup.autoregulation, InBandAutoRegulation) and np.isfinite(sup.info.u_lower)
+    assert sup.info.active[0] and np.isfinite(sup.info.u_lower)
     plain = SlidingModeSupervisor([0.1], 2, dataclasses.replace(p, variant=None))
     plain.step(*args)
-    assert type(plain.autoregulation).__name__ == "AutoRegulation" and np.isnan(plain.info.u_lower)
+    assert plain.info.active[0] and np.isnan(plain.info.u_lower)

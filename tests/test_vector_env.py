@@ -151,13 +151,13 @@ def test_bad_input_is_refused_with_the_value_named():
 
 
 @pytest.mark.parametrize("filt, params", [("sliding-mode", {"law": "pinv"}), ("cbf-qp", {})], ids=["pinv", "cbf-qp"])
-def test_filters_the_batch_does_not_compile_run_robot_by_robot_and_still_agree(filt, params):
-    """The pinv law has no batched form and the CBF-QP solves one QP per robot: the vector env runs one scalar filter
-    per robot (``PerRobot``), and every robot follows its scalar env."""
-    from smgym.filters.batch import PerRobot
+def test_filters_of_other_settings_follow_the_scalar_environment(filt, params):
+    """The pinv law runs in the compiled batch like the transpose law; the CBF-QP solves one QP per robot (the vector
+    env runs one scalar filter per robot, ``PerRobot``); every robot follows its scalar env."""
+    from smgym.filters.batch import BatchSlidingMode, PerRobot
 
     vec = ArmVectorEnv("planar6r-reach", B, filter=filt, filter_params=params, frame_skip=1)
-    assert isinstance(vec.filter, PerRobot)
+    assert isinstance(vec.filter, BatchSlidingMode if filt == "sliding-mode" else PerRobot)
     envs = [ArmEnv("planar6r-reach", backend="kinematic", frame_skip=1) for _ in range(B)]
     for e in envs:
         e.set_filter(filt, **params)

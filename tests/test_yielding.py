@@ -31,7 +31,7 @@ from smgym.envs import ENV_IDS
 from smgym.filters import SlidingModeFilter
 from smgym.resolution import Resolver
 from smgym.robots import planar
-from smgym.supervisor import SlidingModeSupervisor, SupervisorParams, Yielding
+from smgym.supervisor import SlidingModeSupervisor, SupervisorParams
 
 GOALS = 20  # episodes of one goal each, seeds 1000..1019 (those of baselines/evaluate.py)
 TS, ALPHA = 5e-4, 100.0
@@ -111,14 +111,15 @@ def test_three_r_inside_the_interval_of_eq_49_does_not_yield():
 
 
 def test_rows_the_null_space_moves_only_together_yield_together():
-    """eq. (44) for two rows (Sec. 4.2), scale-free: antiparallel projections yield, orthogonal ones stay in B."""
-    p = SupervisorParams(Ts=TS, alpha=ALPHA, u_plus=1.0, non_transversal="yield")
-    y = Yielding(p, np.full(2, ALPHA * 0.1), 3)
-    idx = np.array([0, 1])
-    for GB, yields in ((np.array([[1.0, 0.0, 0.0], [-3.0, 0.1, 0.0]]), True),
-                       (np.array([[1.0, 0.0, 0.0], [0.0, 3.0, 0.0]]), False)):
-        kept, _, _, rows = y.together(idx, GB, GB @ GB.T, idx[:0])
-        assert (kept.size, rows.size) == ((0, 2) if yields else (2, 0))
+    """eq. (44) for two rows (Sec. 4.2), scale-free: antiparallel projections yield, orthogonal ones stay in B (joint
+    space, B = I: each row passes eq. (44) on its own)."""
+    p = SupervisorParams(Ts=TS, alpha=ALPHA, u_plus=1.0, non_transversal="yield", initial="reach")
+    for grad, yields in ((np.array([[1.0, 0.0, 0.0], [-3.0, 0.1, 0.0]]), True),
+                         (np.array([[1.0, 0.0, 0.0], [0.0, 3.0, 0.0]]), False)):
+        sup = SlidingModeSupervisor([0.1, 0.1], 3, p)
+        sup.step(np.array([0.01, 0.01]), grad, np.zeros(2), None, np.zeros(3))
+        assert sup.info.active.all()
+        assert sup.info.yielding.tolist() == ([0, 1] if yields else [])
 
 
 # ---------------------------------------------------------------------------------------------- reach goals

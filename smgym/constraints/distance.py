@@ -30,7 +30,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from .._checks import nonnegative, positive
-from ..robots.chain import PARALLEL, KinState, SerialChain
+from ..jit import PARALLEL
+from ..robots.chain import KinState, SerialChain
 from .base import Constraint
 from .distance_kernels import (
     BOX,

@@ -13,8 +13,7 @@ import math
 
 import numpy as np
 
-from ..jit import njit, prange
-from ..robots.chain import PARALLEL
+from ..jit import PARALLEL, njit, prange
 
 TINY = 1e-12  # m: at a sphere's centre the gradient is undefined (and far from the boundary): |d| >= TINY
 STILL = np.zeros((1, 0, 3))  # the disp and vel of anchors that do not move (never read)

@@ -7,9 +7,9 @@ each joint's velocity from the last one it applied by at most a_max dt per perio
 
 ``RateLimiter`` is that interface, used twice with the same formula: by the environment, between the filter and
 the motors (``actuation="limited"``), and by a filter that knows the limits, to predict the velocity the joints
-will really reach. ``RateLimiter.braking_phi`` (the sliding-mode filter's surface, eq. 39) and ``braking_K`` (the
-same relation as an approach parameter, for the QP's rows) leave a constraint room to stop under them. The loops
-over joints and rows are compiled (``smgym.control.kernels``).
+will really reach. A row's stopping distance under them (``stopping_distance``) gives the sliding-mode filter's
+braking-aware surface (eq. 39, ``smgym.supervisor.kernels``) and ``braking_K``, the same relation as an approach
+parameter for the QP's rows. The loops over joints and rows are compiled (``smgym.control.kernels``).
 """
 
 from __future__ import annotations
@@ -58,7 +58,7 @@ class RateLimiter:
         self._half_over_a = 0.5 / self.acceleration
         self._share, self._coef_share = 1.0, self._half_over_a
         self.limited = 0 if robots is None else np.zeros(int(robots), dtype=np.int64)
-        self.scale = 1.0
+        self.scale = 1.0  # how far the last filter sample let its command through (the supervisor's ``toward``)
 
     def reset(self, qdot: np.ndarray | None = None, mask: np.ndarray | None = None) -> None:
         """Start from rest, or from the measured velocity ``qdot`` (n,) rad/s; for a limiter of B robots, the robots
@@ -111,20 +111,20 @@ class RateLimiter:
         """Take ``qdot`` (n,) rad/s, already within reach, as this period's velocity."""
         self.last[:] = qdot
 
-    def toward(self, qdot: np.ndarray) -> float:
-        """Move ``qdot`` (n,) rad/s, in place, as far towards itself as the limits allow this period, along the
-        straight line from ``last``: last + s (qdot - last), s = min(1, min_j a_max_j dt / |qdot_j - last_j|), without
-        committing it. Unlike ``reachable`` (each joint clipped on its own), it keeps the change's direction, so a
-        correction in the task's null space stays there while it is rate-limited; then within +-v_max. Returns s (also
-        in ``scale``)."""
-        self.scale = kernels.toward(qdot, self.last, self._inv_step, self.vmax)
-        return self.scale
-
-    def _coef(self, share: float) -> np.ndarray:
-        """1 / (2 share a_max) (n,) s^2/rad, kept for the last share asked."""
+    def braking_coef(self, share: float) -> np.ndarray:
+        """1 / (2 share a_max) (n,) s^2/rad, kept for the last share asked: joint j braking from v_j to rest at
+        ``share`` of its acceleration limit covers v_j |v_j| coef_j rad."""
         if share != self._share:
             self._share, self._coef_share = share, self._half_over_a / share
         return self._coef_share
+
+    def table(self, share: float = 1.0) -> np.ndarray:
+        """The limits as the compiled kernels take them (``smgym.control.kernels``): (NLP, n) with the rows INV_STEP
+        1 / (a_max dt) s/rad, VMAX v_max rad/s, COEF ``braking_coef(share)`` s^2/rad and STEP a_max dt rad/s."""
+        t = np.empty((kernels.NLP, self.vmax.size))
+        t[kernels.INV_STEP], t[kernels.VMAX] = self._inv_step, self.vmax
+        t[kernels.COEF], t[kernels.STEP] = self.braking_coef(share), self.step
+        return t
 
     def stopping_distance(self, grad: np.ndarray, qdot: np.ndarray, share: float,
                           other: np.ndarray | None = None) -> np.ndarray:
@@ -133,22 +133,9 @@ class RateLimiter:
         rad, so row i moves by sum_j grad_ij q_dot_j |q_dot_j| / (2 share a_max_j) (to first order; ``share`` < 1
         leaves room for the curvature of sigma and for an arm that brakes slower than its limits). With ``other``
         (n,), a second velocity, the larger of the two distances per row."""
-        out = np.empty(grad.shape[0])
-        return kernels.stopping_distance(grad, qdot, qdot if other is None else other, self._coef(share), out)
-
-    def braking_phi(self, sigma: np.ndarray, grad: np.ndarray, dsdt: np.ndarray, K: np.ndarray, qdot: np.ndarray,
-                    share: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-        """phi (N,) of eq. (39) with room to brake for the velocity ``qdot`` (n,) about to be sent: sigma_i + max(K_i
-        sdot_i, D_i), D_i the row's ``stopping_distance`` at ``share`` from ``qdot`` or ``actual``, whichever runs on
-        further. Where sdot_i > 0 it is sigma_i + K_eff sdot_i with K_eff = ``braking_K``; it is never below the
-        paper's phi. Returns (sdot (N,) 1/s, phi (N,), ahead (N,) = sigma + max(D, 0), where a stop would end (the
-        limiter's own array, valid until its next call), max phi (NaN if some phi is))."""
-        N = grad.shape[0]
-        if self._ahead.shape[0] != N:
-            self._ahead = np.empty(N)
-        sdot, phi = np.empty(N), np.empty(N)
-        top = kernels.braking_phi(sigma, grad, dsdt, K, qdot, self.actual, self._coef(share), sdot, phi, self._ahead)
-        return sdot, phi, self._ahead, top
+        out = np.empty((1, grad.shape[0]))
+        v2 = qdot if other is None else other
+        return kernels.stopping_distance(grad[None], qdot[None], v2[None], self.braking_coef(share), out)[0]
 
 
 def braking_K(K: np.ndarray, sdot: np.ndarray, distance: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:

@@ -1,110 +1,91 @@
-"""Small per-joint and per-row loops, compiled by numba (``smgym.jit``): those of a filter that knows the joints'
-limits.
+"""Small per-joint and per-row loops of the joints' velocity interface, compiled by numba (``smgym.jit``), for B
+robots at once (one robot is a batch of one, b = 0).
 
-(The distance rows' own loops are in ``smgym.constraints.distance_kernels``.)
+A rate-limited period needs a dozen small vector operations (the velocity the joints can reach, each row's stopping
+distance, the task progress of a filtered velocity); as numpy calls each costs 0.3-1 us of overhead whatever its size
+(benchmarks/filter_speed.py), as one compiled loop they cost about 1 us together. Each formula is written here once;
+``RateLimiter``, the filters and the supervisor's sample (``smgym.supervisor.kernels``) call these functions. Without
+numba they run as plain Python with the same source: the same results, slower (the core needs numpy alone).
 
-One control period of such a filter needs a dozen small vector operations (the rate-limited velocity, each row's
-rate and stopping distance, the braking-aware phi); as numpy calls each costs 0.3-1 us of overhead whatever its
-size (benchmarks/filter_speed.py), as one compiled loop they cost about 1 us together. Each formula is written here
-once; ``RateLimiter`` and the filters call these functions. Without numba they run as plain Python with the same
-source: the same results, slower (the core needs numpy alone).
-
-Arrays are float64; ``n`` joints, ``N`` constraint rows, ``m`` task coordinates.
+Arrays are float64; ``B`` robots, ``n`` joints, ``N`` constraint rows, ``m`` task coordinates. The joints' limits come
+as one table ``limp`` (NLP, n): the rows ``INV_STEP`` 1 / (a_max dt) s/rad, ``VMAX`` v_max rad/s, ``COEF``
+1 / (2 share a_max) s^2/rad and ``STEP`` a_max dt rad/s (``RateLimiter.table``).
 """
 
 from __future__ import annotations
 
-import math
-
 from ..jit import njit
 
+INV_STEP, VMAX, COEF, STEP = range(4)
+NLP = 4
 INSIDE = 1.0 - 1e-12  # a scaled change stays this far inside the box, so rounding never takes it past
 
 
 @njit(cache=True)
-def _fmax(a: float, b: float) -> float:
+def fmax(a: float, b: float) -> float:
     """max(a, b), NaN if either is (as np.maximum)."""
     return a if (a >= b or a != a) else b
 
 
 @njit(cache=True)
-def toward(qdot, last, inv_step, vmax) -> float:
-    """Move ``qdot`` (n,) rad/s in place as far towards itself as the acceleration limits allow, along the straight
-    line from ``last`` (n,): last + s (qdot - last), s = min(1, min_j 1 / (|qdot_j - last_j| inv_step_j)) (just inside,
-    ``INSIDE``), then clip it to +-vmax (n,). ``inv_step`` is 1 / (a_max dt) (n,) s/rad. Returns s. A NaN in ``qdot``
-    stays (the caller's phi catches it)."""
-    n = qdot.shape[0]
+def toward(qdot, last, b, limp) -> float:
+    """Move robot b's q_dot[b] (n,) rad/s in place as far towards itself as the acceleration limits allow, along the
+    straight line from last[b], the velocity of the last period: last + s (q_dot - last), s = min(1, min_j a_max_j dt
+    / |q_dot_j - last_j|) (just inside, ``INSIDE``), then within +-v_max. Unlike a per-joint clip it keeps the change's
+    direction, so a correction in the task's null space stays there while it is rate-limited. Returns s. A NaN in
+    q_dot stays (the caller's phi catches it)."""
+    n = qdot.shape[1]
     big = 0.0
     for j in range(n):
-        c = abs(qdot[j] - last[j]) * inv_step[j]
+        c = abs(qdot[b, j] - last[b, j]) * limp[INV_STEP, j]
         if c > big:
             big = c
     s = 1.0
     if big > 1.0:
         s = INSIDE / big
         for j in range(n):
-            qdot[j] = last[j] + s * (qdot[j] - last[j])
+            qdot[b, j] = last[b, j] + s * (qdot[b, j] - last[b, j])
     for j in range(n):
-        if qdot[j] > vmax[j]:
-            qdot[j] = vmax[j]
-        elif qdot[j] < -vmax[j]:
-            qdot[j] = -vmax[j]
+        v = limp[VMAX, j]
+        if qdot[b, j] > v:
+            qdot[b, j] = v
+        elif qdot[b, j] < -v:
+            qdot[b, j] = -v
     return s
 
 
 @njit(cache=True)
-def _run_on(grad, i: int, v, coef) -> float:
-    """How far row i runs on while every joint brakes from ``v`` (n,) to rest: sum_j grad_ij coef_j v_j |v_j|, with
-    coef_j = 1 / (2 share a_max_j) (joint j covers v_j |v_j| coef_j rad; to first order in sigma)."""
+def run_on(grad, b, i, v, coef) -> float:
+    """How far row i of robot b runs on while every joint brakes from v[b] (n,) rad/s to rest: sum_j grad_bij coef_j
+    v_bj |v_bj|, coef (n,) = 1 / (2 share a_max) (joint j covers v_j |v_j| coef_j rad; to first order in sigma)."""
     d = 0.0
-    for j in range(v.shape[0]):
-        d += grad[i, j] * (coef[j] * v[j] * abs(v[j]))
+    for j in range(v.shape[1]):
+        d += grad[b, i, j] * (coef[j] * v[b, j] * abs(v[b, j]))
     return d
 
 
 @njit(cache=True)
 def stopping_distance(grad, v1, v2, coef, out):
-    """Each row's stopping distance (N,) from the faster of two velocities: max(run-on from v1, from v2) (n,) rad/s,
-    written into ``out`` (N,) and returned."""
-    for i in range(grad.shape[0]):
-        out[i] = _fmax(_run_on(grad, i, v1, coef), _run_on(grad, i, v2, coef))
+    """Each row's stopping distance (B, N) from the faster of two velocities v1, v2 (B, n) rad/s: max(run-on from v1,
+    from v2), for grad (B, N, n), written into ``out`` (B, N) and returned."""
+    for b in range(grad.shape[0]):
+        for i in range(grad.shape[1]):
+            out[b, i] = fmax(run_on(grad, b, i, v1, coef), run_on(grad, b, i, v2, coef))
     return out
 
 
 @njit(cache=True)
-def braking_phi(sigma, grad, dsdt, K, qdot, actual, coef, sdot, phi, ahead) -> float:
-    """phi of eq. (39) with room to brake, for the velocity ``qdot`` (n,) about to be sent and ``actual`` (n,), the
-    measured one (it may lag): sdot_i = grad_i . qdot + dsdt_i, D_i = the stopping distance from the faster of the
-    two (``stopping_distance``), phi_i = sigma_i + max(K_i sdot_i, D_i) and ahead_i = sigma_i + max(D_i, 0), where a
-    stop would end; written into ``sdot``, ``phi``, ``ahead`` (N,). Where sdot_i > 0, phi_i is sigma_i + K_eff sdot_i
-    with K_eff = max(K_i, D_i / sdot_i) (``braking_K``); it is never below the paper's phi. Returns max_i phi_i (NaN
-    if some phi_i is)."""
-    top = -math.inf
-    for i in range(grad.shape[0]):
-        r = dsdt[i]
-        for j in range(qdot.shape[0]):
-            r += grad[i, j] * qdot[j]
-        d = _fmax(_run_on(grad, i, qdot, coef), _run_on(grad, i, actual, coef))
-        sdot[i] = r
-        p = sigma[i] + _fmax(K[i] * r, d)
-        phi[i] = p
-        ahead[i] = sigma[i] + _fmax(d, 0.0)
-        top = _fmax(p, top)
-    return top
-
-
-@njit(cache=True)
-def task_progress(J, qdot, qdot_cmd, default: float) -> float:
-    """(J qdot . J qdot_cmd) / |J qdot_cmd|^2 clipped to [0, 1], ``default`` when J qdot_cmd = 0 (J (m, n); the
-    velocities (n,) rad/s): how far ``qdot`` moves the task along the command's task velocity."""
+def task_progress(J, b, qdot, qdot_cmd, default: float) -> float:
+    """(J q_dot . J q_dot_cmd) / |J q_dot_cmd|^2 clipped to [0, 1] for robot b (J (B, m, n), velocities (B, n) rad/s),
+    ``default`` when J q_dot_cmd = 0: how far q_dot moves the task along the command's task velocity."""
     num = 0.0
     vv = 0.0
-    for r in range(J.shape[0]):
+    for r in range(J.shape[1]):
         a = 0.0
         c = 0.0
-        for j in range(J.shape[1]):
-            a += J[r, j] * qdot[j]
-            c += J[r, j] * qdot_cmd[j]
+        for j in range(J.shape[2]):
+            a += J[b, r, j] * qdot[b, j]
+            c += J[b, r, j] * qdot_cmd[b, j]
         num += a * c
         vv += c * c
     if vv == 0.0:

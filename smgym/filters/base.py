@@ -86,7 +86,7 @@ def task_progress(J: np.ndarray, qdot: np.ndarray, qdot_cmd: np.ndarray, default
     when the command does not move the task). A filter whose output the joints' limits slow down (or a stop still
     braking) returns it, so the reference waits for the arm instead of running ahead of it. (A compiled loop,
     ``smgym.control.kernels``: one call instead of four numpy ones.)"""
-    return kernels.task_progress(J, qdot, qdot_cmd, float(default))
+    return kernels.task_progress(J[None], 0, qdot[None], qdot_cmd[None], float(default))
 
 
 class PassThrough(Filter):

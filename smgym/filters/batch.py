@@ -5,18 +5,18 @@ filter returns the joint velocities to apply (B, n) rad/s and the task time-scal
 
 - ``BatchPassThrough``: no filter.
 - ``BatchSlidingMode``: the sliding-mode filter (``SlidingModeFilter``) in one compiled call for all robots
-  (``smgym.supervisor.BatchSupervisor``), for the settings the environments use by default (the transpose law,
-  ideal joints).
-- ``PerRobot``: B scalar filters, one call each: the CBF-QP rival (one daqp solve per robot), and the sliding-mode
-  filter with settings the batch does not take (other laws, yielding, variants, rate-limited joints).
+  (``smgym.supervisor.BatchSupervisor``), with every setting: the laws, yielding, variants, ideal or rate-limited
+  joints.
+- ``PerRobot``: B scalar filters, one call each: the CBF-QP rival (one daqp solve per robot), a user's filter.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from ..control.actuation import ACTUATION, BRAKE_SHARE, RateLimiter
 from ..robots.chain import KinState
-from ..supervisor.batch import BatchSupervisor, supports
+from ..supervisor.batch import BatchSupervisor
 from ..supervisor.kernels import STOPS
 from .base import ArmState, Filter
 from .sliding_mode import MODES, filter_params
@@ -75,23 +75,35 @@ class BatchSlidingMode(BatchFilter):
 
     Args:
         scenario: the scenario; B: robots; mode: "task" (B b_SM in the task's null space) or "joint" (B = I).
-        **params: overrides of the scenario's supervisor settings, as ``SlidingModeFilter`` takes them; settings the
-            batch does not run are a ValueError (``make_batch_filter`` sends them to ``PerRobot`` instead).
+        actuation, brake_share: as ``SlidingModeFilter`` takes them ("limited": the filter's own model of the joints'
+            velocity interface, a ``RateLimiter`` of B robots, told each robot's measured velocity every period).
+        **params: overrides of the scenario's supervisor settings, as ``SlidingModeFilter`` takes them.
     """
 
     name = "sliding-mode"
 
-    def __init__(self, scenario, B: int, mode: str = "task", **params):
+    def __init__(self, scenario, B: int, mode: str = "task", *, actuation: str = "ideal",
+                 brake_share: float | None = BRAKE_SHARE, **params):
         sc = scenario
         super().__init__(B, sc.robot.n, sc.constraints.size)
         if mode not in MODES:
             raise ValueError(f"unknown mode {mode!r}; valid modes are {list(MODES)}")
-        self.mode = mode
+        if actuation not in ACTUATION:
+            raise ValueError(f"unknown actuation {actuation!r}; valid ones are {list(ACTUATION)}")
+        self.mode, self.actuation = mode, actuation
         p = filter_params(sc, params)
+        limiter = None
+        if actuation == "limited":
+            lim = sc.robot.limits
+            limiter = RateLimiter(lim.velocity, lim.acceleration, sc.Ts, robots=self.B)
+        else:
+            brake_share = None
         self.supervisor = BatchSupervisor(sc.constraints.K, self.n, self.B, p, names=sc.constraints.names,
-                                          resolver=sc.resolver if mode == "task" else None)
+                                          resolver=sc.resolver if mode == "task" else None, limiter=limiter,
+                                          brake_share=brake_share)
         self.chattering_bound = self.supervisor.chattering_bound
         self.names = sc.constraints.names
+        self._J = mode == "task" or limiter is not None  # the task Jacobians: B, or the progress of a limited output
 
     def reset(self, mask: np.ndarray | None = None) -> None:
         super().reset(mask)
@@ -102,15 +114,18 @@ class BatchSlidingMode(BatchFilter):
 
     def __call__(self, state: ArmState, qdot_cmd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         sup = self.supervisor
-        qdot = sup.step(state.sigma, state.grad, state.dsdt, state.J if self.mode == "task" else None, qdot_cmd)
-        scale = sup.time_scale
+        if sup.limiter is not None:
+            sup.limiter.measured(state.qdot)
+        qdot = sup.step(state.sigma, state.grad, state.dsdt, state.J if self._J else None, qdot_cmd)
+        # with limits the reference waits for the arm: the time-scale the output really moves the task at
+        scale = sup.time_scale if sup.limiter is None else sup.progress
         self.stops += sup.stop > 0
         self.interventions += (scale != 1.0) | (sup.corrected & (qdot != qdot_cmd).any(axis=1))
         return qdot, scale.copy()
 
     def diagnostics(self) -> dict:
         sup = self.supervisor
-        return {**super().diagnostics(), "mode": self.mode, "active": sup.active.copy(), "f_ar": sup.f_ar.copy(),
+        return {**super().diagnostics(), "mode": self.mode, "active": sup.active.copy(), "f_ar": sup.f_used.copy(),
                 "blocked": np.array([STOPS[c] if c > 0 else None for c in sup.stop], dtype=object),
                 "b_sm_norm": np.linalg.norm(sup.b_sm, axis=1)}
 
@@ -162,8 +177,8 @@ class PerRobot(BatchFilter):
 
 
 def make_batch_filter(name, scenario, B: int, *, actuation: str = "ideal", **params) -> BatchFilter:
-    """A batched filter for B robots of ``scenario``: "none", "sliding-mode" (compiled for the transpose law on ideal
-    joints, robot by robot otherwise) or "cbf-qp" (robot by robot), with the same parameters as ``make_filter``."""
+    """A batched filter for B robots of ``scenario``: "none", "sliding-mode" (one compiled call for all robots) or
+    "cbf-qp" (robot by robot), with the same parameters as ``make_filter``."""
     from . import make_filter
 
     if name is None or name == "none":
@@ -173,9 +188,7 @@ def make_batch_filter(name, scenario, B: int, *, actuation: str = "ideal", **par
     if isinstance(name, Filter):
         raise ValueError("a vector environment needs a filter per robot: pass the filter's name and parameters "
                          f"(filter='sliding-mode', ...), not a {type(name).__name__} object")
-    if name == "sliding-mode" and actuation == "ideal":  # (brake_share only matters with rate-limited joints)
-        rest = {k: v for k, v in params.items() if k not in ("mode", "brake_share")}
-        if supports(filter_params(scenario, rest)) is None:
-            return BatchSlidingMode(scenario, B, params.get("mode", "task"), **rest)
+    if name == "sliding-mode":
+        return BatchSlidingMode(scenario, B, actuation=actuation, **params)
     told = {"actuation": actuation} if name in ("sliding-mode", "cbf-qp") else {}
     return PerRobot([make_filter(name, scenario, **told, **params) for _ in range(B)])

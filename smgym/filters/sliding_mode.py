@@ -15,7 +15,7 @@ import numpy as np
 from ..control.actuation import ACTUATION, BRAKE_SHARE, RateLimiter
 from ..resolution import NullSpace
 from ..supervisor import SlidingModeSupervisor, SupervisorParams
-from .base import ArmState, Filter, task_progress
+from .base import ArmState, Filter
 
 MODES = ("task", "joint")
 GUARD = 1.0  # the default block_violation: the filter stops the task beyond its own bound (51)
@@ -93,7 +93,6 @@ class SlidingModeFilter(Filter):
                                                 limiter=limiter, brake_share=brake_share)
         self.chattering_bound = self.supervisor.chattering_bound
         self._null = NullSpace(sc.resolver)
-        self._eye = np.eye(self.n)
 
     def reset(self) -> None:
         self.supervisor.reset()
@@ -109,17 +108,15 @@ class SlidingModeFilter(Filter):
             self._null.update(state.J)  # eq. (6): the task's null-space projector, made when needed
             B = self._null
         else:
-            B = self._eye
+            B = None  # B = I
         sup = self.supervisor
         if sup.limiter is not None:
             sup.limiter.measured(state.qdot)
-        qdot = sup.step(state.sigma, state.grad, state.dsdt, B, qdot_cmd)
+        qdot = sup.step(state.sigma, state.grad, state.dsdt, B, qdot_cmd, J=state.J)
         info = sup.info
-        scale = sup.time_scale
-        if sup.limiter is not None and (sup.limiter.scale < 1.0 or info.blocked is not None or info.yielding.size):
-            # the joints' limits (or a stop still braking) slowed the output: the reference waits for the arm (an
-            # output within reach is f_AR q_dot_cmd + B b_SM, whose progress is f_AR, as without limits)
-            scale = task_progress(state.J, qdot, qdot_cmd, scale)
+        # with limits: the joints' limits (or a stop still braking) may slow the output, and the reference waits for
+        # the arm (an output within reach is f_AR q_dot_cmd + B b_SM, whose progress is f_AR, as without limits)
+        scale = sup.time_scale if sup.limiter is None else sup.progress
         if info.blocked is not None:
             self.stops += 1
         # an intervention changes the applied velocity or the time scale; without B b_SM and with f_AR = 1 and no

@@ -36,6 +36,11 @@ class NullSpace:
         """The task Jacobian (m, n) of this sample (kept by reference until the next update)."""
         self._J, self._B = J, None
 
+    @property
+    def J(self) -> np.ndarray:
+        """The task Jacobian (m, n) of this sample (the supervisor's kernel makes B from it when a sample needs it)."""
+        return self._J
+
     def matrix(self) -> np.ndarray:
         """B (n, n) with J B = 0 (the resolver's projector; a fresh array each sample)."""
         if self._B is None:

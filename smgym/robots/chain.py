@@ -19,10 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..jit import PARALLEL
 from . import kernels
 from .transforms import pose, z_to
-
-PARALLEL = 64  # robots from which the batched kernels share them among the cores (thread start-up ~10 us)
 
 _AXES = {"x": 0, "y": 1, "z": 2}
 

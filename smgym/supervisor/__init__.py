@@ -1,14 +1,11 @@
-"""The sliding-mode supervisor (Sections 3-4): switching law, filter, auto-regulation, blocking."""
+"""The sliding-mode supervisor (Sections 3-4): switching law, filter, auto-regulation, blocking, in one compiled
+sample for B robots (``BatchSupervisor``; ``SlidingModeSupervisor`` is its batch of one)."""
 
-from .autoregulation import AutoRegulation
-from .batch import BatchSupervisor
-from .blocking import Blocking
-from .laws import MinNormQP, make_law, pinv, transpose
-from .lowpass import LowPass
+from .batch import BatchSupervisor, InitialStateError, StepInfo
+from .laws import MinNormQP
 from .params import INITIAL, LAWS, NON_TRANSVERSAL, YIELD_TOL, SupervisorParams, check_filter
-from .supervisor import InitialStateError, SlidingModeSupervisor, StepInfo
+from .supervisor import SlidingModeSupervisor
 from .variants import VARIANTS
-from .yielding import Yielding
 
 __all__ = [
     "INITIAL",
@@ -16,18 +13,11 @@ __all__ = [
     "NON_TRANSVERSAL",
     "YIELD_TOL",
     "VARIANTS",
-    "AutoRegulation",
     "BatchSupervisor",
-    "Blocking",
     "InitialStateError",
-    "LowPass",
     "MinNormQP",
     "SlidingModeSupervisor",
     "StepInfo",
     "SupervisorParams",
-    "Yielding",
     "check_filter",
-    "make_law",
-    "pinv",
-    "transpose",
 ]

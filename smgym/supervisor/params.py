@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._checks import nonnegative, positive
+from .variants import get
 
 LAWS = ("transpose", "pinv", "qp")
 INITIAL = ("raise", "reach")
@@ -73,8 +74,6 @@ class SupervisorParams:
     variant: str | None = None
 
     def __post_init__(self) -> None:
-        from .variants import get  # here, not at the top: variants imports the supervisor's modules
-
         get(self.variant)  # ValueError naming an unknown variant and the valid ones
         Ts = positive("Ts", self.Ts)
         positive("u_plus", self.u_plus)
