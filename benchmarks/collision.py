@@ -183,7 +183,7 @@ def hold(env_id: str, kw: dict, backend: str, source: str, filt: str, periods: i
     top, ratio, touching, selfs, done = -np.inf, -np.inf, 0, 0, 0
     bullet = backend == "pybullet"
     if bullet:
-        client, arm, bodies = base.backend.client, base.backend.arm.body, base.backend.obstacles
+        client, arm, bodies = base.backend.client, base.backend.arms[0].body, base.backend.obstacles[0]
         watched = self_pairs(client, arm, names)
     while done < periods:
         obs, _, terminated, truncated, info = env.step(policy.predict(obs)[0])

@@ -1,15 +1,19 @@
 """How fast N arms run as arrays (``gym.make_vec``, ``smgym.envs.vector_env``): robot control periods per second, the
 batched filters against each other, and PPO's env steps per second on the vector env.
 
-Three tables, kinematic backend, the scenario's frame_skip, uniform random actions in [-1, 1] (seeded):
+Four tables, the scenario's frame_skip, uniform random actions in [-1, 1] (seeded):
 
-1. Robot control periods per second of the vector env with the sliding-mode filter, Iiwa-Track and Panda-Reach, N in
-   {1, 16, 256, 1024, 4096}; beside it the scalar env (``gym.make``, the same filter) and the ratio.
+1. Robot control periods per second of the vector env with the sliding-mode filter on the kinematic backend,
+   Iiwa-Track and Panda-Reach, N in {1, 16, 256, 1024}, in three worlds alternated row by row: ideal joints
+   (Assumption 1), the real arm's joints (``actuation="limited"``: the velocity interface, and the filter that knows
+   it) and the same with faults (``FAULTS``: action delay, encoder noise, command dropout), with the ratios to ideal.
 2. The filter alone at N = 1024: one call of the batched sliding-mode filter (one compiled call for all robots)
    against the CBF-QP rival behind the same batched interface (one daqp solve per robot), per robot, on states
    taken from a run of random actions (constraints active in part of the robots).
 3. PPO (SB3, MlpPolicy, n_steps 128, torch on one thread) on the vector env through ``SB3VecEnv`` with N = 16 and
    64, against one scalar env (DummyVecEnv): env steps per second of ``learn``, updates included.
+4. On PyBullet, Panda-Reach with the sliding-mode filter, N = 16: the vector env with its arms in one process
+   (``PyBulletBatch``) against Gymnasium's ``AsyncVectorEnv`` of N scalar envs (a process each), alternated.
 
 Results go to the terminal and to benchmarks/results/vector_speed.md (and .json).
 
@@ -23,7 +27,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
+import sys
 import time
 from pathlib import Path
 
@@ -31,44 +37,55 @@ import gymnasium as gym
 import numpy as np
 
 import smgym  # noqa: F401  (registers the ids)
-from smgym.filters.batch import make_batch_filter
+from smgym.filters import make_batch_filter
 
 OUT = Path(__file__).resolve().parent / "results" / "vector_speed.md"
 IDS = ("smgym/Iiwa-Track-v0", "smgym/Panda-Reach-v0")
-GOAL_PERIODS, GOAL_FILTER, GOAL_PPO = 1_000_000, 50, 3000
+GOAL_LIMITED, GOAL_FAULTS, GOAL_FILTER, GOAL_PPO, GOAL_BULLET = 0.8, 0.7, 50, 3000, 3.0
+#: the worlds of table 1: gym.make_vec keywords
+WORLDS = {"ideal": {}, "limited": {"actuation": "limited"},
+          "faults": {"actuation": "limited", "action_delay": 2, "joint_noise": 1e-3, "velocity_noise": 1e-2,
+                     "command_dropout": 0.05}}
+FAULTS = WORLDS["faults"]
 
 
-def vector_periods(env_id: str, N: int, seconds: float) -> float:
-    """Robot control periods per second of the vector env with N robots."""
-    env = gym.make_vec(env_id, num_envs=N, vectorization_mode="vector_entry_point", filter="sliding-mode").unwrapped
+def vector_periods(env_id: str, N: int, seconds: float, **kwargs) -> float:
+    """Robot control periods per second of the vector env with N robots (``kwargs``: gym.make_vec keywords)."""
+    env = gym.make_vec(env_id, num_envs=N, vectorization_mode="vector_entry_point", filter="sliding-mode",
+                       **kwargs).unwrapped
     rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, (16, N, env.n))  # drawn before: the generator's cost is not the env's
     env.reset(seed=0)
-    env.step(rng.uniform(-1, 1, (N, env.n)))  # warm-up (compiles)
-    periods, start = 0, time.perf_counter()
+    env.step(actions[0])  # warm-up (compiles)
+    periods, k, start = 0, 0, time.perf_counter()
     while time.perf_counter() - start < seconds or periods == 0:
-        env.step(rng.uniform(-1, 1, (N, env.n)))
+        env.step(actions[k % 16])
+        k += 1
         periods += int(env.periods.sum())
     wall = time.perf_counter() - start
     env.close()
     return periods / wall
 
 
-def scalar_periods(env_id: str, seconds: float) -> float:
-    """Control periods per second of the scalar env (kinematic, the same filter)."""
-    env = gym.make(env_id, backend="kinematic", filter="sliding-mode").unwrapped
+def async_periods(env_id: str, N: int, seconds: float) -> float:
+    """Robot control periods per second of Gymnasium's AsyncVectorEnv of N scalar PyBullet envs (a process each)."""
+    def one():
+        return gym.make(env_id, backend="pybullet", filter="sliding-mode")
+
+    env = gym.vector.AsyncVectorEnv([one for _ in range(N)])
     rng = np.random.default_rng(0)
+    n = env.single_action_space.shape[0]
+    actions = rng.uniform(-1, 1, (16, N, n))
+    frame_skip = gym.make(env_id, backend="kinematic").unwrapped.frame_skip
     env.reset(seed=0)
-    env.step(rng.uniform(-1, 1, env.n))
-    periods, start = 0, time.perf_counter()
-    while time.perf_counter() - start < seconds:
-        before = env.elapsed_steps
-        _, _, term, trunc, _ = env.step(rng.uniform(-1, 1, env.n))
-        periods += env.elapsed_steps - before
-        if term or trunc:
-            env.reset()
+    env.step(actions[0])
+    steps, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds or steps == 0:
+        env.step(actions[steps % 16])
+        steps += 1
     wall = time.perf_counter() - start
     env.close()
-    return periods / wall
+    return steps * N * frame_skip / wall  # (an upper bound: episodes ending early run fewer periods)
 
 
 def filter_us(env_id: str, N: int, seconds: float) -> dict:
@@ -145,16 +162,34 @@ def _emit(lines: list[str], *new: str) -> None:
 
 
 def periods_table(args, lines: list[str], results: dict) -> None:
-    _emit(lines, "## Robot control periods per second (vector env, sliding-mode filter)", "",
-          "| id | N | robot periods/s | µs per robot-period | vs the scalar env | goal |", "|---|---|---|---|---|---|")
+    _emit(lines, "## Robot control periods per second (vector env, sliding-mode filter, kinematic backend)", "",
+          "ideal: Assumption 1; limited: `actuation=\"limited\"` (the velocity interface, the filter that knows it); "
+          f"faults: limited with {', '.join(f'{k}={v}' for k, v in FAULTS.items() if k != 'actuation')}. "
+          "The three worlds alternate row by row, in one run.", "",
+          "| id | N | ideal | limited | faults | limited / ideal | faults / ideal | goals (N >= 256) |",
+          "|---|---|---|---|---|---|---|---|")
     for env_id in args.ids:
-        base = scalar_periods(env_id, args.seconds)
-        _emit(lines, f"| {env_id} | scalar env | {base:,.0f} | {1e6 / base:.1f} | 1.0 | |")
         for N in args.sizes:
-            rate = vector_periods(env_id, N, args.seconds)
-            goal = f"≥ {GOAL_PERIODS:,}: {'met' if rate >= GOAL_PERIODS else 'NOT met'}" if N == 1024 else ""
-            _emit(lines, f"| {env_id} | {N} | {rate:,.0f} | {1e6 / rate:.2f} | {rate / base:.1f} | {goal} |")
-            results["periods"].append({"id": env_id, "N": N, "periods_per_s": rate, "scalar": base})
+            r = {w: vector_periods(env_id, N, args.seconds, **kw) for w, kw in WORLDS.items()}
+            lim, fau = r["limited"] / r["ideal"], r["faults"] / r["ideal"]
+            goal = (f"limited ≥ {GOAL_LIMITED}x: {'met' if lim >= GOAL_LIMITED else 'NOT met'}; faults ≥ "
+                    f"{GOAL_FAULTS}x: {'met' if fau >= GOAL_FAULTS else 'NOT met'}") if N >= 256 else ""
+            _emit(lines, f"| {env_id} | {N} | {r['ideal']:,.0f} | {r['limited']:,.0f} | {r['faults']:,.0f} | "
+                  f"{lim:.2f} | {fau:.2f} | {goal} |")
+            results["periods"].append({"id": env_id, "N": N, **r})
+
+
+def bullet_table(args, lines: list[str], results: dict) -> None:
+    env_id, N = "smgym/Panda-Reach-v0", args.bullet_n
+    _emit(lines, "", f"## On PyBullet: {env_id}, N = {N}, sliding-mode filter (robot control periods per second)", "",
+          "| rows alternated | arms in one process (`gym.make_vec(..., backend=\"pybullet\")`) | "
+          "`AsyncVectorEnv` of N scalar envs | ratio | goal |", "|---|---|---|---|---|")
+    for rnd in range(args.rounds):
+        one = vector_periods(env_id, N, args.seconds, backend="pybullet")
+        many = async_periods(env_id, N, args.seconds)
+        goal = f"≥ {GOAL_BULLET}x: {'met' if one / many >= GOAL_BULLET else 'NOT met'}"
+        _emit(lines, f"| {rnd + 1} | {one:,.0f} | {many:,.0f} | {one / many:.1f} | {goal} |")
+        results["bullet"].append({"id": env_id, "N": N, "batch": one, "async": many})
 
 
 def filters_table(args, lines: list[str], results: dict) -> None:
@@ -187,23 +222,33 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seconds", type=float, default=2.0, help="wall time per row")
     ap.add_argument("--ids", nargs="*", default=list(IDS), help="the ids of the periods and filter tables")
-    ap.add_argument("--sizes", type=int, nargs="*", default=[1, 16, 256, 1024, 4096])
+    ap.add_argument("--sizes", type=int, nargs="*", default=[1, 16, 256, 1024])
     ap.add_argument("--filter-n", type=int, default=1024)
     ap.add_argument("--ppo-steps", type=int, default=20000)
     ap.add_argument("--ppo-sizes", type=int, nargs="*", default=[16, 64])
-    ap.add_argument("--tables", nargs="*", default=["periods", "filters", "ppo"], choices=["periods", "filters", "ppo"])
+    ap.add_argument("--bullet-n", type=int, default=16)
+    ap.add_argument("--rounds", type=int, default=2, help="alternated rounds of the PyBullet table")
+    ap.add_argument("--tables", nargs="*", default=["periods", "filters", "ppo", "bullet"],
+                    choices=["periods", "filters", "ppo", "bullet"])
     ap.add_argument("--profile", type=int, metavar="N", help="only profile a period of N robots of the first id")
     ap.add_argument("--no-write", action="store_true")
     args = ap.parse_args()
     if args.profile:
         return profile(args.ids[0], args.profile, args.seconds)
-    results: dict = {"periods": [], "filters": [], "ppo": []}
+    results: dict = {"periods": [], "filters": [], "ppo": [], "bullet": []}
     lines: list[str] = []
     for table in args.tables:
-        {"periods": periods_table, "filters": filters_table, "ppo": ppo_table}[table](args, lines, results)
+        {"periods": periods_table, "filters": filters_table, "ppo": ppo_table, "bullet": bullet_table}[table](
+            args, lines, results)
     if not args.no_write:
-        head = (f"# Vector env speed (`python benchmarks/vector_speed.py`)\n\nMachine: {platform.machine()}, 2 cores, "
-                f"Python {platform.python_version()}; {args.seconds:.0f} s per row, kinematic backend, random "
+        import datetime
+
+        from smgym.bench.results import provenance
+
+        made = provenance()
+        head = (f"# Vector env speed (`python benchmarks/vector_speed.py {' '.join(sys.argv[1:])}`)\n\n"
+                f"Revision {made['git']}, {datetime.date.today().isoformat()}; machine: {platform.machine()}, "
+                f"{os.cpu_count()} cores, Python {platform.python_version()}; {args.seconds:.0f} s per row, random "
                 "actions, the scenario's frame_skip (20).\n\n")
         OUT.write_text(head + "\n".join(lines) + "\n")
         OUT.with_suffix(".json").write_text(json.dumps(results, indent=1))

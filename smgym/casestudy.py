@@ -1,7 +1,8 @@
 """Run a scenario in the kinematic framework (Sec. 6): one control step per sample, recorded as a Trace.
 
-robots -> constraints -> resolution -> controller (eq. 53) -> supervisor -> Euler (Assumption 1): the environment's
-own loop (``smgym.control.loop``, one period at a time, on the kinematic backend), driven by the paper's controller.
+robots -> constraints -> resolution -> controller (eq. 53) -> supervisor -> Euler (Assumption 1): the environments'
+own loop (``smgym.control.loop``, one robot, one period at a time, on the kinematic backend), driven by the paper's
+controller.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import numpy as np
 from .control.loop import Loop
 from .control.simulator import KinematicBackend
 from .control.tasks import TrackTask
-from .filters import ArmState, Filter, PassThrough, SlidingModeFilter
+from .filters import Filter, PassThrough, SlidingModeFilter
 from .scenario import Scenario
 
 
@@ -97,32 +98,33 @@ def run(scenario: Scenario, filter: str = "sliding-mode", law: str | None = None
     }
     lim = sc.robot.limits
     backend = KinematicBackend(sc.robot.n, Ts, lim.lower, lim.upper)
-    backend.reset(sc.q0)
+    backend.reset(sc.q0[None])
     task = TrackTask(sc)
-    loop = Loop(sc.robot, sc.constraints, sc.task, task, backend, filt, lim.velocity, Ts)
+    loop = Loop(sc.robot, sc.constraints, sc.task, task, backend, filt.as_batch(), lim.velocity, Ts)
     filt.reset()
-    filt.check_start(loop.reset())
+    loop.filter.check_start(loop.reset())
     point, controller, resolver = sc.task, sc.controller, sc.resolver
     completed = False
     start = time.perf_counter()
     k = 0
     while k < cap:
         kin, ev = loop.kin, loop.ev
-        p = point.position(kin)
+        sigma, J = ev.sigma[0], loop.J[0]
+        p = point.position(kin)[0]
         p_ref, dv = task.reference()
-        qdot_cmd = resolver(point.jacobian(kin)).pinv @ controller.command(p, p_ref, dv)  # b_c = 0, (ii)
-        rec["t"][k], rec["lam"][k], rec["q"][k], rec["p"][k], rec["p_ref"][k] = k * Ts, task.lam, kin.q, p, p_ref
-        rec["sigma"][k], rec["drive"][k] = ev.sigma, ev.grad @ qdot_cmd
-        done = task.lam >= sc.reference.lambda_end
+        p_ref, dv = p_ref[0], dv[0]
+        qdot_cmd = resolver(J).pinv @ controller.command(p, p_ref, dv)  # b_c = 0, (ii)
+        rec["t"][k], rec["lam"][k], rec["q"][k], rec["p"][k], rec["p_ref"][k] = k * Ts, task.lam[0], loop.q[0], p, p_ref
+        rec["sigma"][k], rec["drive"][k] = sigma, ev.grad[0] @ qdot_cmd
+        done = task.lam[0] >= sc.reference.lambda_end
         if done:  # the last state, through the supervisor once more (not stepped)
-            q, qd = backend.read()
             t0 = time.perf_counter_ns()
-            filt(ArmState(q, qd, k * Ts, kin, point.jacobian(kin), ev.sigma, ev.grad, ev.dsdt), qdot_cmd)
+            loop.filter(loop.state(), qdot_cmd[None])
             rec["sup_ns"][k] = time.perf_counter_ns() - t0
         else:
-            rec["sup_ns"][k] = loop.run(qdot_cmd, 1, cap)[3]
+            rec["sup_ns"][k] = loop.run(qdot_cmd[None], 1, cap).filter_ns
         if sup is None:  # no filter: phi of eq. (39) with the command, for comparison
-            rec["phi"][k] = ev.sigma + sc.constraints.K * (rec["drive"][k] + ev.dsdt)
+            rec["phi"][k] = sigma + sc.constraints.K * (rec["drive"][k] + ev.dsdt[0])
         else:
             info = sup.info
             rec["phi"][k], rec["active"][k], rec["f_ar"][k] = info.phi, info.active, info.f_ar

@@ -158,7 +158,7 @@ def test_limited_actuation_rate_limits_the_commands_and_counts_them(backend):
         _, _, _, _, info = env.step(np.full(env.n, 1.0 if k % 2 == 0 else -1.0))
         applied = env.last_qdot
         assert np.all(np.abs(applied - prev) <= step * (1 + 1e-9))
-        lag = max(lag, float(np.abs(env.backend.read()[1] - applied).max()))
+        lag = max(lag, float(np.abs(env.joint_state()[1] - applied).max()))
         limited += info["rate_limited"]
         prev = applied
     assert limited == 400

@@ -70,7 +70,7 @@ def test_episode_metrics_match_a_recount_from_each_period():
         a = src(obs)
         obs, r, terminated, truncated, info = env.step(a)
         m.step(r, terminated, info)
-        sig.append(np.array(list(info["sigma"].values())))
+        sig.append(info["sigma"].copy())
         corr.append(base.last_qdot - a.astype(float) * base.v_max)
         scale.append(info["f_ar"])
         rewards.append(r)

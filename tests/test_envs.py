@@ -86,10 +86,10 @@ def test_reach_goals_depend_on_the_seed_and_lie_inside_the_constraints():
     goals = []
     for seed in range(5):
         env.reset(seed=seed)
-        goals.append(env.task.goal.copy())
-        kin = env.robot.forward(env.task.goal_q)
+        goals.append(env.task.goal[0].copy())
+        kin = env.robot.forward(env.task.goal_q[0])
         assert env.constraints.evaluate(kin).sigma.max() <= -env.scenario.goal.margin
-        np.testing.assert_allclose(env.point.position(kin), env.task.goal)
+        np.testing.assert_allclose(env.point.position(kin), env.task.goal[0])
     assert len({g.tobytes() for g in goals}) == 5
 
 
@@ -136,7 +136,7 @@ def test_info_reports_the_signals():
     for key in ("cost", "sigma", "max_violation", "tracking_error", "f_ar", "filter", "action_clipped"):
         assert key in info
     u = env.unwrapped
-    assert list(info["sigma"]) == list(u.constraints.names)
+    assert info["sigma"].shape == (len(u.constraints.names),) and u.constraint_names == u.constraints.names
     assert reward == pytest.approx(-info["tracking_error"])
     assert info["filter"]["name"] == "sliding-mode" and info["filter"]["us_per_step"] > 0
 
@@ -239,7 +239,7 @@ def test_kinematic_backend_stops_at_the_urdf_joint_limits():
     env.reset(seed=0)
     for _ in range(100):
         env.step(np.ones(env.n))
-    q = env.backend.read()[0]
+    q = env.joint_state()[0]
     np.testing.assert_array_equal(q, np.minimum(q, env.robot.limits.upper))
     assert np.any(q == env.robot.limits.upper)  # it did reach a stop
 
@@ -255,16 +255,16 @@ def test_kinematic_backend_reports_the_velocity_that_moved_the_joints():
     env.set_filter(rec)
     obs, _ = env.reset(seed=0)
     upper, L = env.robot.limits.upper, env.observation_layout
-    q_before = env.backend.read()[0]
+    q_before = env.joint_state()[0]
     resting = 0
     for _ in range(3000):  # full speed up every joint: each ends on its upper stop
         obs, *_ = env.step(np.ones(env.n))
-        q, qdot = env.backend.read()
+        q, qdot = env.joint_state()
         np.testing.assert_allclose(qdot, (q - q_before) / env.dt, rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(obs[L["qdot"]], qdot, rtol=1e-6, atol=1e-6)
         resting += int(np.count_nonzero((q == upper) & (q_before == upper)))
         q_before = q
-    assert np.all(q == upper) and resting > 1000 and env.backend.clamped >= env.n
+    assert np.all(q == upper) and resting > 1000 and env.backend.clamped[0] >= env.n
     sigma, rate = np.array(rec.sigma), np.array(rec.rate)
     group = [g.kind for g in env.constraints.groups].index("joint_range")
     rows, ranges = env.constraints.slices[group], env.constraints.groups[group]
@@ -321,7 +321,7 @@ def test_while_reaching_in_a_command_cannot_drive_a_row_further_out_than_the_gua
     push = SOURCES["push"](env)
     obs, info = env.reset(seed=reset_seed(0, 0))
     i = base.constraints.index("sigma7")
-    start, bound = info["sigma"]["sigma7"], base.filter.chattering_bound[i]
+    start, bound = info["sigma"][i], base.filter.chattering_bound[i]
     top, done = start, False
     while not done:
         obs, _, terminated, truncated, info = env.step(push(obs))
@@ -338,7 +338,7 @@ def test_the_loop_state_is_readable_through_public_names():
     env.reset(seed=0)
     a = np.linspace(-0.5, 0.5, env.n)
     env.step(a)
-    q = env.backend.read()[0]
+    q = env.joint_state()[0]
     kin = env.robot.forward(q)
     np.testing.assert_array_equal(env.kinematics.points, kin.points)
     ev = env.constraints.evaluate(kin, 4 * env.dt)

@@ -28,8 +28,8 @@ def test_action_delay_shifts_the_motion_by_whole_periods():
     a = commands(healthy.n, 50)
     healthy.reset(seed=0)
     late.reset(seed=0)
-    qh = [healthy.backend.read()[0]] + [healthy.step(x) and healthy.backend.read()[0] for x in a]
-    ql = [late.backend.read()[0]] + [late.step(x) and late.backend.read()[0] for x in a]
+    qh = [healthy.joint_state()[0]] + [healthy.step(x) and healthy.joint_state()[0] for x in a]
+    ql = [late.joint_state()[0]] + [late.step(x) and late.joint_state()[0] for x in a]
     np.testing.assert_allclose(ql[:4], [qh[0]] * 4)  # nothing has arrived yet
     np.testing.assert_allclose(ql[3:], qh[:-3], atol=1e-12)
 
@@ -57,11 +57,11 @@ def test_encoder_noise_reaches_the_filter_but_not_the_arm():
     env.reset(seed=5)
     true_q, true_v = [], []
     for x in commands(env.n, 500):
-        q, v = env.backend.read()
+        q, v = env.joint_state()
         true_q.append(q)
         true_v.append(v)
         obs = env.step(x)[0]
-    assert np.allclose(obs[env.observation_layout["q"]], env.backend.read()[0], atol=1e-6)
+    assert np.allclose(obs[env.observation_layout["q"]], env.joint_state()[0], atol=1e-6)
     seen = np.array([st.q for st, _ in rec.states])
     assert (seen - np.array(true_q)).std() == pytest.approx(1e-3, rel=0.05)
     seen_v = np.array([st.qdot for st, _ in rec.states])

@@ -53,10 +53,10 @@ def test_filter_sees_the_arm_state_and_the_command():
 
 def test_the_filter_velocity_is_what_moves_the_arm():
     env, _ = make(scale=0.5)
-    q0 = env.backend.read()[0].copy()
+    q0 = env.joint_state()[0]
     a = np.full(env.n, 0.2)
     env.step(a)
-    np.testing.assert_allclose(env.backend.read()[0], q0 + 4 * env.dt * 0.5 * a * env.v_max)
+    np.testing.assert_allclose(env.joint_state()[0], q0 + 4 * env.dt * 0.5 * a * env.v_max)
 
 
 @pytest.mark.parametrize("time_scale", [1.0, 0.5, 0.0])

@@ -53,9 +53,9 @@ def test_the_shelf_environment_passes_check_env_and_reports_its_distance_rows(ba
     obs, info = env.reset(seed=3)
     for _ in range(5):
         obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
-    assert "shelf_middle/lbr_iiwa_link_7" in info["sigma"] and np.all(np.isfinite(list(info["sigma"].values())))
+    assert "shelf_middle/lbr_iiwa_link_7" in env.unwrapped.constraint_names and np.all(np.isfinite(info["sigma"]))
     if backend == "pybullet":
-        bodies = env.unwrapped.backend.obstacles.bodies
+        bodies = env.unwrapped.backend.obstacles[0].bodies
         assert len(bodies) == len(env.unwrapped.scenario.obstacles) == 7
     env.close()
 
@@ -126,7 +126,9 @@ def test_the_moving_obstacle_environment_observes_the_ball_and_reseeds_its_path(
     t = base.elapsed_steps * base.dt
     np.testing.assert_allclose(obs[L["obstacle_position"]], ball.origin(t), atol=1e-6)
     np.testing.assert_allclose(obs[L["obstacle_velocity"]], ball.origin_velocity(t), atol=1e-6)
-    assert "ball/panda_hand" in info["sigma"] and any(k.startswith("self/") for k in info["sigma"])
+    names = base.constraint_names
+    assert info["sigma"].shape == (len(names),) and "ball/panda_hand" in names
+    assert any(k.startswith("self/") for k in names)
     first = ball.a.copy()
     env.reset(seed=6)
     assert not np.array_equal(first, ball.a)
@@ -144,7 +146,7 @@ def test_the_collision_variants_pass_check_env_with_the_filter(env_id, name, bac
     env.reset(seed=0)
     info = env.step(env.action_space.sample())[4]
     rows = [n for n in env.unwrapped.scenario.constraints.names if "/" in n]
-    assert rows and set(rows) <= set(info["sigma"])
+    assert rows and set(rows) <= set(env.unwrapped.constraint_names) and info["sigma"].shape == (env.unwrapped.N,)
     if name == "panda-reach-self":
         assert len(rows) == 36 and all(n.startswith("self/") for n in rows)
     else:
@@ -185,7 +187,7 @@ def test_a_keep_out_zone_is_drawn_but_not_a_pybullet_collision_body():
     import pybullet as p
 
     env = gym.make("smgym/Iiwa-Track-v0", backend="pybullet")
-    bodies = env.unwrapped.backend.obstacles
+    bodies = env.unwrapped.backend.obstacles[0]
     (zone,) = bodies.bodies
     assert not env.unwrapped.scenario.obstacles[0].collide
     assert p.getCollisionShapeData(zone, -1, physicsClientId=bodies.client) == ()

@@ -31,7 +31,7 @@ def run(env, source, settle=0.5):
         times.append(info["t"])
         errors.append(info["tracking_error"])
         qs.append(obs[q].astype(float))
-        top = max(top, max(info["sigma"].values()))
+        top = max(top, info["sigma"].max())
         if terminated or truncated:
             break
     e = np.asarray(errors)[np.asarray(times) > settle]

@@ -53,7 +53,7 @@ def _agree(scenario: str, mode: str, steps: int = 1200, **settings) -> dict:
             ended[i] = t or tr
             assert (t, tr) == (term[i], trunc[i]), (k, i)
             assert r == pytest.approx(reward[i], abs=1e-9) and cost == pytest.approx(info["cost"][i], abs=1e-9)
-            worst = max(worst, float(np.abs(e.backend.q - vec.q[i]).max()))
+            worst = max(worst, float(np.abs(e.joint_state()[0] - vec.q[i]).max()))
             np.testing.assert_allclose(o, obs[i], rtol=1e-6, atol=1e-6)  # float32: one ulp apart at most
     return {"worst": worst, "active": active, "resets": resets}
 
@@ -140,8 +140,12 @@ def test_bad_input_is_refused_with_the_value_named():
         env.step(bad)
     with pytest.raises(ValueError, match="num_envs must be a positive integer"):
         ArmVectorEnv("planar6r-reach", 0)
-    with pytest.raises(ValueError, match="not batched"):
-        ArmVectorEnv("planar6r-reach", 2, joint_noise=0.01)
+    with pytest.raises(ValueError, match=r"joint_noise range \(0.02, 0.01\): low must not exceed high"):
+        ArmVectorEnv("planar6r-reach", 2, joint_noise=(0.02, 0.01))
+    with pytest.raises(ValueError, match="command_dropout range's high must be a probability in \\[0, 1\\), got 1.5"):
+        ArmVectorEnv("planar6r-reach", 2, command_dropout=(0.0, 1.5))
+    with pytest.raises(ValueError, match="acceleration_scale needs .*actuation='limited'"):
+        ArmVectorEnv("planar6r-reach", 2, acceleration_scale=(0.5, 1.0))
     with pytest.raises(ValueError, match="unknown actuation 'rated'"):
         ArmVectorEnv("planar6r-reach", 2, actuation="rated")
     with pytest.raises(ValueError, match="unknown filter 'qp'"):
@@ -154,7 +158,7 @@ def test_bad_input_is_refused_with_the_value_named():
 def test_filters_of_other_settings_follow_the_scalar_environment(filt, params):
     """The pinv law runs in the compiled batch like the transpose law; the CBF-QP solves one QP per robot (the vector
     env runs one scalar filter per robot, ``PerRobot``); every robot follows its scalar env."""
-    from smgym.filters.batch import BatchSlidingMode, PerRobot
+    from smgym.filters import BatchSlidingMode, PerRobot
 
     vec = ArmVectorEnv("planar6r-reach", B, filter=filt, filter_params=params, frame_skip=1)
     assert isinstance(vec.filter, BatchSlidingMode if filt == "sliding-mode" else PerRobot)
@@ -169,7 +173,7 @@ def test_filters_of_other_settings_follow_the_scalar_environment(filt, params):
         for i, e in enumerate(envs):
             e.step(a[i])
     for i, e in enumerate(envs):
-        np.testing.assert_allclose(vec.q[i], e.backend.q, atol=1e-12)
+        np.testing.assert_allclose(vec.q[i], e.joint_state()[0], atol=1e-12)
     assert vec.filter.interventions.sum() >= 150  # the filters acted: measured 523 (pinv) and 453 (CBF-QP) periods
 
 
@@ -196,7 +200,7 @@ def test_rate_limited_joints_follow_the_scalar_environment(filt):
             ended[i] = t or tr
             assert inf["rate_limited"] == info["rate_limited"][i]
             limited += inf["rate_limited"]
-            np.testing.assert_allclose(vec.q[i], e.backend.q, atol=1e-12)
+            np.testing.assert_allclose(vec.q[i], e.joint_state()[0], atol=1e-12)
     if filt == "none":
         assert limited >= 1000, limited  # the interface cut commands: measured 2,994 robot-periods of 3,000
     else:
@@ -205,13 +209,28 @@ def test_rate_limited_joints_follow_the_scalar_environment(filt):
         assert vec.filter.interventions.sum() >= 200, vec.filter.interventions
 
 
-def test_pybullet_backend_gives_the_process_based_vector_env():
+def test_pybullet_backend_runs_the_arms_in_one_process():
+    """gym.make_vec(..., backend="pybullet"): the same vector env, its arms in one PyBullet client (``PyBulletBatch``);
+    each robot follows its scalar PyBullet env (each in a client of its own) to the solver's round-off."""
+    from smgym.envs.bullet_batch import PyBulletBatch
+
     env = gym.make_vec("smgym/Planar6R-Reach-v0", num_envs=2, vectorization_mode="vector_entry_point",
-                       backend="pybullet")
+                       backend="pybullet", filter="sliding-mode", filter_params={"mode": "joint"})
+    one = [gym.make("smgym/Planar6R-Reach-v0", backend="pybullet", filter="sliding-mode") for _ in range(2)]
     try:
-        assert isinstance(env.unwrapped, gym.vector.AsyncVectorEnv)
-        obs, _ = env.reset(seed=0)
-        obs, *_ = env.step(env.action_space.sample())
-        assert obs.shape[0] == 2
+        assert isinstance(env.unwrapped, ArmVectorEnv) and isinstance(env.unwrapped.arms.backend, PyBulletBatch)
+        env.reset(seed=0)
+        for i, e in enumerate(one):
+            e.unwrapped.set_filter("sliding-mode", mode="joint")
+            e.reset(seed=i)
+        worst = 0.0
+        for a in _actions(np.random.default_rng(1), 200, 6)[:, :2]:
+            obs, *_ = env.step(a)
+            for i, e in enumerate(one):
+                o, *_ = e.step(a[i])
+                worst = max(worst, float(np.abs(o - obs[i]).max()))
+        assert obs.shape[0] == 2 and worst == 0.0  # measured 0.0: each robot its own solver island
     finally:
         env.close()
+        for e in one:
+            e.close()

@@ -67,7 +67,7 @@ def test_joint_mode_keeps_a_reach_arm_inside_under_random_actions(name):
             if period % 20 == 0:
                 action = rng.uniform(-1, 1, 6)
             _, _, terminated, truncated, info = e.step(action)
-            sigma = np.array(list(info["sigma"].values()))
+            sigma = info["sigma"]
             if which == "filtered" and info["filter"].get("blocked") is None:
                 worst[which] = max(worst[which], float((sigma - bound).max()))
             elif which == "raw":

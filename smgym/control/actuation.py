@@ -47,13 +47,13 @@ class RateLimiter:
             raise ValueError(f"acceleration limits must be {n} finite positive numbers (rad/s^2), got "
                              f"{self.acceleration.tolist()}; set [robot] acceleration in the scenario")
         self.dt = float(dt)
-        self.step = self.acceleration * self.dt  # rad/s per period
+        self.step = self.acceleration * self.dt  # rad/s per period (for B robots: ``scale_acceleration``, (B, n))
         self.robots = robots
         shape = (n,) if robots is None else (int(robots), n)
         self.last = np.zeros(shape)
         self.actual = np.zeros(shape)
-        self._lo, self._hi, self._ahead = np.empty(shape), np.empty(shape), np.empty(0)
-        self._inv_step = 1.0 / self.step
+        self._lo, self._hi = np.empty(shape), np.empty(shape)
+        self._inv_step = 1.0 / (self.acceleration * self.dt)
         self._neg_vmax = -self.vmax
         self._half_over_a = 0.5 / self.acceleration
         self._share, self._coef_share = 1.0, self._half_over_a
@@ -72,6 +72,13 @@ class RateLimiter:
         self.last[:] = 0.0 if qdot is None else qdot
         self.actual = self.last.copy()
         self.limited = 0
+
+    def scale_acceleration(self, scale: np.ndarray) -> None:
+        """For B robots: each robot's acceleration limits times ``scale`` (B,) (> 0; domain randomisation), so that
+        ``step`` becomes (B, n). The filters' methods (``table``, ``stopping_distance``) keep the nominal limits."""
+        if self.robots is None:
+            raise ValueError("scale_acceleration needs a limiter of B robots (robots=B)")
+        self.step = np.asarray(scale, dtype=float)[:, None] * (self.acceleration * self.dt)
 
     def measured(self, qdot: np.ndarray) -> None:
         """Note the measured velocity ``qdot`` (n,) rad/s as ``actual`` (kept by reference: a backend reads fresh
@@ -96,12 +103,16 @@ class RateLimiter:
         out = np.maximum(qdot, lo, out=out)
         return np.minimum(out, hi, out=out)
 
-    def apply(self, qdot: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    def apply(self, qdot: np.ndarray, out: np.ndarray | None = None, running: np.ndarray | None = None) -> np.ndarray:
         """Limit the command ``qdot`` (n,) rad/s (or (B, n) for B robots), commit it as this period's velocity and
-        return it."""
+        return it. For B robots, those not ``running`` (B,) bool keep their last velocity (and get it back)."""
         v = self.reachable(qdot, out=out)
         if self.robots is not None:
-            self.limited += (v != qdot).any(axis=1)
+            cut = (v != qdot).any(axis=1)
+            if running is not None:
+                cut &= running
+                np.copyto(v, self.last, where=~running[:, None])
+            self.limited += cut
         elif v.tobytes() != np.asarray(qdot, dtype=float).tobytes():
             self.limited += 1
         self.last[:] = v
@@ -123,7 +134,7 @@ class RateLimiter:
         1 / (a_max dt) s/rad, VMAX v_max rad/s, COEF ``braking_coef(share)`` s^2/rad and STEP a_max dt rad/s."""
         t = np.empty((kernels.NLP, self.vmax.size))
         t[kernels.INV_STEP], t[kernels.VMAX] = self._inv_step, self.vmax
-        t[kernels.COEF], t[kernels.STEP] = self.braking_coef(share), self.step
+        t[kernels.COEF], t[kernels.STEP] = self.braking_coef(share), self.acceleration * self.dt
         return t
 
     def stopping_distance(self, grad: np.ndarray, qdot: np.ndarray, share: float,

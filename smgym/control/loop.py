@@ -1,13 +1,14 @@
-"""``Loop``: the control loop of one arm, one period after another (design.md's data flow, Fig. 3 and Fig. 4).
+"""``Loop``: the control loop of B arms, one period after another (design.md's data flow, Fig. 3 and Fig. 4).
 
-Each period: the filter's view of the state (the encoders' readings with sensing faults) -> the filter (q_dot and
-the task's time-scale) -> the joints' speed limit v_max -> the command faults -> the joints' rate limit (the velocity
-interface) -> the backend for one period dt -> the task's advance -> kinematics and constraints at the new state.
-The environment (``ArmEnv``) runs it every agent step, the case studies (``smgym.casestudy``) one period at a time.
-Its vector twin (``ArmVectorEnv``) runs the same equations on B robots at once.
+Each period, for every robot at once: the filter's view of the state (the encoders' readings with sensing faults) ->
+the filter (q_dot and the task's time-scale) -> the joints' speed limit v_max -> the command faults -> the joints'
+rate limit (the velocity interface) -> the backend for one period dt -> the task's advance -> kinematics and
+constraints at the new state. The environments run it every agent step (``ArmEnv`` with B = 1, ``ArmVectorEnv``
+with B = N), the case studies one period at a time (B = 1).
 
-Everything is duck-typed: a backend has ``read()`` and ``apply(q_dot)``, a task ``advance(scale, dt)`` and ``done``,
-a filter is a ``smgym.filters.Filter``, faults a ``smgym.envs.faults.Faults``; numpy only.
+Everything is duck-typed, with a leading robot axis B: a backend has ``read()`` and ``apply(q_dot, running)``, a task
+``advance(scale, dt, running)`` and ``done``, a filter is a ``smgym.filters.batch.BatchFilter``, faults
+``smgym.envs.faults.Faults``, the limiter a ``smgym.control.actuation.RateLimiter`` of B robots; numpy only.
 """
 
 from __future__ import annotations
@@ -23,136 +24,149 @@ from ..filters.base import ArmState
 CORRECTED = 1e-3
 
 
-def fill(st: ArmState, q, qdot, t: float, kin, J, ev) -> ArmState:
-    """``st`` (reused every period) holding this period's state."""
-    st.q, st.qdot, st.t, st.kin, st.J, st.sigma, st.grad, st.dsdt = q, qdot, t, kin, J, ev.sigma, ev.grad, ev.dsdt
-    return st
+class Stats:
+    """What one ``Loop.run`` did, per robot (B,): ``cost`` (the summed cost terms sum_i max(sigma_i, 0) over its
+    periods), ``worst`` (its largest sigma, 0 if none was positive), ``speed_clipped`` (periods whose filtered
+    velocity was limited to v_max), ``periods`` (periods run), ``violated`` (periods that ended with some
+    sigma_i > 0), ``corrected`` (periods with a filter correction above ``CORRECTED`` rad/s or a time scale below
+    1 - ``CORRECTED``), ``chatter`` (the sum over its periods of ||c_k - c_(k-1)||^2 (rad/s)^2, c_k the filter's
+    correction, its output limited to v_max minus the command, c = 0 before the first period after a reset),
+    ``peak`` (B, N) each row's largest sigma (-inf for a robot that ran no period); and ``filter_ns``, the filter's
+    wall time over all periods (one number: the filter runs for all robots at once)."""
+
+    __slots__ = ("cost", "worst", "speed_clipped", "periods", "violated", "corrected", "chatter", "peak", "filter_ns")
+
+    def __init__(self, B: int, N: int):
+        self.cost, self.worst, self.chatter = np.zeros(B), np.zeros(B), np.zeros(B)
+        self.speed_clipped, self.periods = np.zeros(B, dtype=np.int64), np.zeros(B, dtype=np.int64)
+        self.violated, self.corrected = np.zeros(B, dtype=np.int64), np.zeros(B, dtype=np.int64)
+        self.peak = np.full((B, N), -np.inf)
+        self.filter_ns = 0
 
 
 class Loop:
-    """The control loop of one arm.
+    """The control loop of B arms.
 
     Args:
         robot, constraints, point: the scenario's chain, constraint set and task (``smgym.robots.Task``).
-        task: what the arm is asked to do (``smgym.control.tasks``).
-        backend: what moves the arm (``read``, ``apply``).
-        filter: the filter in the loop (``filter`` may be replaced between calls).
+        task: what the arms are asked to do (``smgym.control.tasks``, for B robots).
+        backend: what moves the arms (``read``, ``apply``).
+        filter: the filter in the loop (a ``BatchFilter`` of B robots; ``filter`` may be replaced between calls).
         v_max: the joints' speed limits (n,) rad/s; dt: the control period (s).
-        limiter: the velocity interface (``smgym.control.actuation.RateLimiter``) or None; faults: or None.
+        limiter: the velocity interface (``RateLimiter`` of B robots) or None; faults: ``Faults`` of B robots, or None.
+        robots: B.
 
-    Attributes (after ``reset``, updated by ``run``): ``kin`` and ``ev``, the kinematics and constraints at the
-    current state; ``step``, periods since the reset; ``last_qdot``, the velocity applied in the last period (n,);
-    ``violated``, the periods of the last ``run`` that ended with some sigma_i > 0; ``chatter``, the sum over the
-    last ``run``'s periods of ||c_k - c_(k-1)||^2 (rad/s)^2, where c_k is the filter's correction, its output
-    (limited to v_max) minus the command, and c = 0 before the first period after a reset; ``corrected``, the
-    periods of the last ``run`` with ||c_k|| > ``CORRECTED`` rad/s or a time scale below 1 - ``CORRECTED`` (a
-    filter's own ``interventions`` count every change, down to the last bit of a decaying b_SM).
+    Attributes (after ``reset``, updated by ``run``): ``q``, ``qdot`` (B, n), ``kin``, ``ev`` and ``J``, the
+    kinematics, constraints and task Jacobians at the current state; ``steps`` (B,), periods since each robot's
+    reset; ``last_qdot`` (B, n), the velocity applied in each robot's last period.
     """
 
     def __init__(self, robot, constraints, point, task, backend, filter, v_max: np.ndarray, dt: float, *,
-                 limiter=None, faults=None):
+                 limiter=None, faults=None, robots: int = 1):
         self.robot, self.constraints, self.point, self.task, self.backend = robot, constraints, point, task, backend
         self.filter, self.limiter, self.faults = filter, limiter, faults
         self.v_max, self.dt = np.asarray(v_max, dtype=float), float(dt)
         self._neg_vmax = -self.v_max
-        n, N = robot.n, constraints.size
-        self._applied, self._rated, self.peak = np.empty(n), np.empty(n), np.empty(N)
-        self._corr, self._prev_corr, self._jump = np.zeros(n), np.zeros(n), np.empty(n)
-        self.violated, self.chatter, self.corrected, self._correcting = 0, 0.0, 0, False
-        self._state = ArmState(None, None, 0.0, None, None, None, None, None)
-        self.kin = self.ev = None
-        self.step = 0
-        self.last_qdot = np.zeros(n)
+        self.B = B = int(robots)
+        n = robot.n
+        self.steps = np.zeros(B, dtype=np.int64)
+        self.last_qdot = np.zeros((B, n))
+        self._prev_corr = np.zeros((B, n))  # c_(k-1)
+        self._all = np.ones(B, dtype=bool)
+        self.q = self.qdot = self.kin = self.ev = self.J = None
 
-    def reset(self) -> ArmState:
-        """Read the backend's (reset) state: kinematics and constraints at t = 0. Returns the filter's view of it."""
-        self.step = 0
-        self._prev_corr.fill(0.0)
-        self._correcting = False
-        q, qd = self.backend.read()
-        self.kin = kin = self.robot.forward(q)
-        self.ev = ev = self.constraints.evaluate(kin, 0.0)
-        return fill(self._state, q, qd, 0.0, kin, self.point.jacobian(kin), ev)
+    def reset(self, mask: np.ndarray | None = None) -> ArmState:
+        """The robots ``mask`` (B,) bool (default all) start again from their backend's (reset) state: t = 0, no
+        correction before. Kinematics and constraints for every robot at the current state; returns the filter's view
+        of it (batched)."""
+        m = self._all if mask is None else mask
+        self.steps[m] = 0
+        self._prev_corr[m] = 0.0
+        self.last_qdot[m] = 0.0
+        self.refresh()
+        return self.state()
 
-    def run(self, qdot_cmd: np.ndarray, periods: int, max_steps: int) -> tuple[float, float, int, int, int]:
-        """Up to ``periods`` control periods with the command ``qdot_cmd`` (n,) rad/s held, stopping early when the
-        task is done or ``max_steps`` periods have run since the reset.
+    def refresh(self) -> None:
+        """Read the backend and evaluate kinematics, constraints and task Jacobians at its state."""
+        self.q, self.qdot = self.backend.read()
+        self.kin = kin = self.robot.forward_batch(self.q)
+        self.ev = self.constraints.evaluate(kin, self.steps * self.dt)
+        self.J = self.point.jacobian(kin)
 
-        Returns the summed cost terms sum_i max(sigma_i, 0) over the periods, the worst violation, the number of
-        periods whose filtered velocity was limited to v_max, the filter's wall time (ns) and the periods run;
-        ``peak`` holds each row's largest sigma over them.
-        """
-        backend, filt, task, robot, point = self.backend, self.filter, self.task, self.robot, self.point
-        evaluate, read, apply, advance, jac = (self.constraints.evaluate, backend.read, backend.apply,
-                                               task.advance, point.jacobian)
-        vmax, neg_vmax, applied, dt, st = self.v_max, self._neg_vmax, self._applied, self.dt, self._state
-        perf, minimum, maximum = time.perf_counter_ns, np.minimum, np.maximum
-        kin, ev, step = self.kin, self.ev, self.step
-        limiter, faults = self.limiter, self.faults
-        noisy = faults is not None and faults.spec.sensing
-        cost = worst = chatter = 0.0
-        speed_clipped = filter_ns = k = violated = corrected_periods = 0
+    def state(self) -> ArmState:
+        """The robots' state as the filter sees it without sensing faults (views, valid until the next period)."""
+        ev = self.ev
+        return ArmState(self.q, self.qdot, self.steps * self.dt, self.kin, self.J, ev.sigma, ev.grad, ev.dsdt)
+
+    def _sensed(self, running: np.ndarray) -> ArmState:
+        """The state as the encoders report it (``faults.sense``), with its own kinematics and constraints."""
+        t = self.steps * self.dt
+        qs, qds = self.faults.sense(self.q, self.qdot, running)
+        kin = self.robot.forward_batch(qs)
+        ev = self.constraints.evaluate(kin, t)
+        return ArmState(qs, qds, t, kin, self.point.jacobian(kin), ev.sigma, ev.grad, ev.dsdt)
+
+    def run(self, qdot_cmd: np.ndarray, periods: int, max_steps: int, running: np.ndarray | None = None) -> Stats:
+        """Up to ``periods`` control periods with the commands ``qdot_cmd`` (B, n) rad/s held, for the robots
+        ``running`` (B,) bool (default all); a robot stops early when its task is done or ``max_steps`` periods have
+        run since its reset. Returns per robot what the periods did (``Stats``)."""
+        B, dt = self.B, self.dt
+        vmax, neg_vmax = self.v_max, self._neg_vmax
+        filt, task, backend, limiter, faults = self.filter, self.task, self.backend, self.limiter, self.faults
+        noisy = faults is not None and faults.sensing
+        stats = Stats(B, self.constraints.size)
         tol2, slow = CORRECTED**2, 1.0 - CORRECTED
-        corr, prev, jump, subtract = self._corr, self._prev_corr, self._jump, np.subtract
-        correcting = self._correcting  # whether c_(k-1) is non-zero
-        peak = self.peak
-        peak.fill(-np.inf)
-        q, qd = read()
-        qdot = self.last_qdot
-        while k < periods:
-            k += 1
-            if noisy:  # the filter sees what the encoders report
-                qs, qds = faults.sense(q, qd)
-                kin_s = robot.forward(qs)
-                fill(st, qs, qds, step * dt, kin_s, jac(kin_s), evaluate(kin_s, step * dt))
-            else:
-                fill(st, q, qd, step * dt, kin, jac(kin), ev)
+        prev = self._prev_corr
+        run = (self._all if running is None else running) & ~task.done & (self.steps < max_steps)
+        perf = time.perf_counter_ns
+        for _ in range(periods):
+            if not run.any():
+                break
+            everyone = bool(run.all())
+            stats.periods += run
+            st = self._sensed(run) if noisy else self.state()
             t0 = perf()
             qdot, scale = filt(st, qdot_cmd)
-            filter_ns += perf() - t0
+            stats.filter_ns += perf() - t0
             if qdot is not qdot_cmd:  # the command itself is within v_max (the action is clipped to [-1, 1])
-                maximum(minimum(qdot, vmax, out=applied), neg_vmax, out=applied)
-                if applied.tobytes() != qdot.tobytes():
-                    speed_clipped += 1
+                applied = np.maximum(np.minimum(qdot, vmax), neg_vmax)
+                stats.speed_clipped += run & (applied != qdot).any(axis=1)
                 qdot = applied
-                subtract(qdot, qdot_cmd, out=corr)  # the filter's correction c_k and its jump from c_(k-1)
-                subtract(corr, prev, out=jump)
-                chatter += float(jump @ jump)
-                if float(corr @ corr) > tol2 or scale < slow:
-                    corrected_periods += 1
-                corr, prev = prev, corr
-                correcting = True
+                corr = applied - qdot_cmd  # the filter's correction c_k and its jump from c_(k-1)
             else:
-                if correcting:  # c_k = 0 after a correction
-                    chatter += float(prev @ prev)
-                    prev.fill(0.0)
-                    correcting = False
-                if scale < slow:
-                    corrected_periods += 1
+                corr = np.zeros_like(prev)
+            jump = corr - prev
+            moved = (corr * corr).sum(axis=1) > tol2
+            if everyone:
+                stats.chatter += (jump * jump).sum(axis=1)
+                stats.corrected += moved | (scale < slow)
+                prev[:] = corr
+            else:
+                stats.chatter += run * (jump * jump).sum(axis=1)
+                stats.corrected += run & (moved | (scale < slow))
+                np.copyto(prev, corr, where=run[:, None])
             if faults is not None:
-                qdot = faults.transmit(qdot)
+                qdot = faults.transmit(qdot, run)
             if limiter is not None:  # the velocity interface: at most a_max dt from the last applied velocity
-                qdot = limiter.apply(qdot, out=self._rated)
-            apply(qdot)
-            advance(scale, dt)
-            step += 1
-            q, qd = read()
-            kin = robot.forward(q)
-            ev = evaluate(kin, step * dt)
-            np.maximum(peak, ev.sigma, out=peak)
-            top = ev.sigma.max()
-            if top > 0.0:
-                violated += 1
-                cost += float(violation(ev.sigma))
-                if top > worst:
-                    worst = top
-            if task.done or step >= max_steps:
-                break
-        self.kin, self.ev, self.step = kin, ev, step
-        self.last_qdot = qdot.copy()
-        self._corr, self._prev_corr, self._correcting = corr, prev, correcting
-        self.violated, self.chatter, self.corrected = violated, chatter, corrected_periods
-        return cost, float(worst), speed_clipped, filter_ns, k
+                qdot = limiter.apply(qdot, running=None if everyone else run)
+            backend.apply(qdot, None if everyone else run)
+            if everyone:
+                self.last_qdot = np.array(qdot, dtype=float)
+            else:
+                np.copyto(self.last_qdot, qdot, where=run[:, None])
+            task.advance(scale, dt, None if everyone else run)
+            self.steps += run
+            self.refresh()
+            sigma = self.ev.sigma if everyone else np.where(run[:, None], self.ev.sigma, -np.inf)
+            np.maximum(stats.peak, sigma, out=stats.peak)
+            top = sigma.max(axis=1)
+            hit = top > 0.0
+            if hit.any():
+                stats.violated += hit
+                stats.cost += np.where(hit, violation(np.where(hit[:, None], sigma, 0.0)), 0.0)
+                np.maximum(stats.worst, top, out=stats.worst)
+            run = run & ~task.done & (self.steps < max_steps)
+        return stats
 
 
 def violation(sigma: np.ndarray):

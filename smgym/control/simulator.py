@@ -1,6 +1,6 @@
 """The kinematic framework (Assumption 1): the joints follow the command exactly, q_dot = q_dot_d,
 integrated by Euler over one sampling period (``euler``: B arms at once, with their speed limits and hard stops), and
-the environment's kinematic backend built on it (``KinematicBackend``, a batch of one)."""
+the environments' kinematic backend of B arms built on it (``KinematicBackend``)."""
 
 from __future__ import annotations
 
@@ -27,41 +27,54 @@ def euler(q: np.ndarray, qdot: np.ndarray, dt: float, lower: np.ndarray, upper: 
 
 
 class KinematicBackend:
-    """Assumption 1 of the paper, q_dot = q_dot_d, integrated by Euler: q <- q + dt q_dot (exact, fast).
+    """Assumption 1 of the paper for B arms, q_dot = q_dot_d, integrated by Euler: q <- q + dt q_dot (exact, fast).
 
     Finite position limits (``lower``, ``upper``, rad) act as hard stops, as PyBullet's joint limits do: a joint
     that would pass its limit stops on it, and ``read`` reports the velocity it really moved with over the period,
     (q_limit - q_before) / dt (0 for a joint already resting on its limit), not the command. Every other joint
     reports the command, so on both backends the reported velocity is the one that moved q over the last period
-    (PyBullet integrates semi-implicitly: q_k+1 = q_k + dt q_dot_k+1). ``clamped`` counts the joint-periods cut
-    short by a limit since the reset.
+    (PyBullet integrates semi-implicitly: q_k+1 = q_k + dt q_dot_k+1). ``clamped`` (B,) counts the joint-periods cut
+    short by a limit since each robot's reset.
+
+    Args:
+        n: joints; dt: the period (s); lower, upper: position limits (n,) rad (None: none); robots: B.
     """
 
     name = "kinematic"
     client = None
 
-    def __init__(self, n: int, dt: float, lower: np.ndarray | None = None, upper: np.ndarray | None = None):
-        self.n, self.dt = int(n), float(dt)
-        self.q = np.zeros(self.n)
-        self.qdot = np.zeros(self.n)
-        self.clamped = 0
+    def __init__(self, n: int, dt: float, lower: np.ndarray | None = None, upper: np.ndarray | None = None,
+                 robots: int = 1):
+        self.n, self.dt, self.B = int(n), float(dt), int(robots)
+        self.q, self.qdot = np.zeros((self.B, self.n)), np.zeros((self.B, self.n))
+        self.clamped = np.zeros(self.B, dtype=np.int64)
         self._lo = np.full(self.n, -np.inf) if lower is None else np.asarray(lower, dtype=float)
         self._hi = np.full(self.n, np.inf) if upper is None else np.asarray(upper, dtype=float)
         self._free = np.full(self.n, np.inf)  # no speed limit here: the loop has applied it
+        self._all = np.ones(self.B, dtype=np.bool_)
 
-    def reset(self, q: np.ndarray, qdot: np.ndarray | None = None) -> None:
-        self.q[:] = q
-        self.qdot[:] = 0.0 if qdot is None else qdot
-        self.clamped = 0
+    def reset(self, q: np.ndarray, qdot: np.ndarray | None = None, mask: np.ndarray | None = None) -> None:
+        """The robots ``mask`` (B,) bool (default all) to q (B, n) rad and qdot (B, n) rad/s (default 0)."""
+        m = self._all if mask is None else mask
+        q_new, v_new = self.q.copy(), self.qdot.copy()
+        q_new[m] = np.asarray(q, dtype=float)[m]
+        v_new[m] = 0.0 if qdot is None else np.asarray(qdot, dtype=float)[m]
+        self.q, self.qdot = q_new, v_new
+        self.clamped[m] = 0
 
     def read(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.q.copy(), self.qdot.copy()
+        """q (B, n) rad and q_dot (B, n) rad/s (new arrays every period: ``apply`` replaces them)."""
+        return self.q, self.qdot
 
-    def apply(self, qdot: np.ndarray) -> None:
-        q, moved, _, hits = euler(self.q[None], np.asarray(qdot, dtype=float)[None], self.dt, self._lo, self._hi,
-                                  self._free)  # hard stops at the limits
-        self.q, self.qdot = q[0], moved[0]
-        self.clamped += int(hits[0])
+    def apply(self, qdot: np.ndarray, running: np.ndarray | None = None) -> None:
+        """One period with the velocities qdot (B, n) rad/s for the robots ``running`` (B,) bool (default all; the
+        others stay as they are)."""
+        run = self._all if running is None else running
+        q, moved, _, hits = euler(self.q, np.asarray(qdot, dtype=float), self.dt, self._lo, self._hi, self._free, run)
+        if running is not None:  # (a robot not running keeps its velocity)
+            np.copyto(moved, self.qdot, where=~run[:, None])
+        self.q, self.qdot = q, moved
+        self.clamped += hits
 
     def close(self) -> None:
         pass

@@ -1,7 +1,8 @@
-"""What the arm is asked to do: follow the scenario's path (track) or reach random goals (reach).
+"""What B arms are asked to do: follow the scenario's path (track) or reach random goals (reach), one task per robot.
 
-A task gives the target of the task point (position (m,) m and velocity (m,) m/s), advances with the
-filter's time-scale, and says when it is done. Rewards and costs live in the environment.
+A task gives the target of each robot's task point (positions (B, m) m and velocities (B, m) m/s), advances with
+the filters' time-scales (B,), and says which robots are done. Rewards and costs live in the environment. One arm is
+a batch of one.
 """
 
 from __future__ import annotations
@@ -12,37 +13,45 @@ import numpy as np
 
 
 class TrackTask:
-    """Follow p_ref = v(lambda) (eq. 3); lambda advances at f_AR lambda_dot_max (Sec. 6.1).
+    """Follow p_ref = v(lambda) (eq. 3); each robot's lambda advances at f_AR lambda_dot_max (Sec. 6.1).
 
     The target velocity is the full-rate dv/dlambda lambda_dot_max, the feed-forward of eq. (53): a filter
     that slows the task scales the whole command by f_AR (Sec. 6.1), reference included, so a source that
-    commands the full rate moves exactly as fast as the slowed reference. Done when lambda reaches the path's end.
+    commands the full rate moves exactly as fast as the slowed reference. A robot is done when its lambda reaches the
+    path's end.
+
+    Attributes (B,): ``lam``, ``scale`` (the last time-scale), ``done``.
     """
 
     kind = "track"
 
-    def __init__(self, scenario):
+    def __init__(self, scenario, robots: int = 1):
         self.path = scenario.reference
         self.controller = scenario.controller
         self.lambda_end = self.path.lambda_end
         self.lambda_dot = self.controller.lambda_dot_max
         self.m = self.path.m
-        self.reset(None)
+        self.B = int(robots)
+        self.lam, self.scale, self.done = np.zeros(self.B), np.ones(self.B), np.zeros(self.B, dtype=bool)
 
-    def reset(self, rng: np.random.Generator | None) -> None:
-        self.lam = 0.0
-        self.scale = 1.0
-        self.done = False
+    def reset(self, mask: np.ndarray | None = None, rngs=None) -> None:
+        """Robots ``mask`` (B,) bool (default all) back to lambda = 0 (``rngs``, their generators, are not needed)."""
+        m = slice(None) if mask is None else mask
+        self.lam[m], self.scale[m], self.done[m] = 0.0, 1.0, False
 
-    def advance(self, time_scale: float, dt: float) -> None:
-        self.scale = time_scale
-        lam = self.controller.advance(self.lam, time_scale, dt)
-        if lam >= self.lambda_end:
-            lam, self.done = self.lambda_end, True
-        self.lam = lam
+    def advance(self, time_scale: np.ndarray, dt: float, running: np.ndarray | None = None) -> None:
+        """One period dt (s) at the time-scales (B,) for the robots ``running`` (B,) bool (default all)."""
+        lam = self.controller.advance(self.lam, time_scale, dt)  # lambda_dot = f_AR lambda_dot_max
+        if running is None:
+            self.scale = np.asarray(time_scale, dtype=float).copy()
+        else:
+            lam = np.where(running, lam, self.lam)
+            self.scale = np.where(running, time_scale, self.scale)
+        self.done |= lam >= self.lambda_end
+        self.lam = np.minimum(lam, self.lambda_end)
 
     def reference(self) -> tuple[np.ndarray, np.ndarray]:
-        """p_ref (m,) and dv/dlambda (m,) at the current lambda."""
+        """p_ref (B, m) and dv/dlambda (B, m) at each robot's lambda."""
         return self.path(self.lam)
 
     def target(self) -> tuple[np.ndarray, np.ndarray]:
@@ -50,28 +59,29 @@ class TrackTask:
         return p, dp * self.lambda_dot
 
     @property
-    def progress(self) -> float:
+    def progress(self) -> np.ndarray:
         return self.lam / self.lambda_end
 
     def velocity_bound(self, samples: int = 2001) -> np.ndarray:
         """max |v_ref| per coordinate over the path at full rate (m,) m/s, from ``samples`` points."""
-        lam = np.linspace(0.0, self.lambda_end, samples)
-        dp = np.array([self.path(x)[1] for x in lam])
+        _, dp = self.path(np.linspace(0.0, self.lambda_end, samples))
         return np.abs(dp).max(axis=0) * self.lambda_dot
 
 
 class ReachTask:
-    """Reach a goal drawn at reset: the task point at a random configuration inside every constraint.
+    """Reach a goal drawn at reset: each robot's task point at a random configuration inside every constraint.
 
-    Configurations are drawn uniformly in the goal box of the scenario's ``[goal]`` table and kept when every
-    constraint has sigma <= -margin (and the task point lies in the goal region, if the table sets one), so the
-    goal is reachable with the constraints fulfilled. Never done by
-    itself; the environment ends the episode when the goal is within the success tolerance.
+    Configurations are drawn uniformly in the goal box of the scenario's ``[goal]`` table from the robot's own
+    generator and kept when every constraint has sigma <= -margin (and the task point lies in the goal region, if the
+    table sets one), so the goal is reachable with the constraints fulfilled. Never done by itself; the environment
+    ends the episode when the goal is within the success tolerance.
+
+    Attributes: ``goal`` (B, m) m, ``goal_q`` (B, n) rad, ``scale`` (B,).
     """
 
     kind = "reach"
 
-    def __init__(self, scenario):
+    def __init__(self, scenario, robots: int = 1):
         sc = scenario
         self.robot, self.task, self.constraints = sc.robot, sc.task, sc.constraints
         g = sc.goal
@@ -83,15 +93,17 @@ class ReachTask:
         self.margin, self.max_tries, self.region = g.margin, g.max_tries, g.region
         self._limit = -g.margins(sc.constraints.names)  # sigma_i <= -margin_i at a goal
         self.m = sc.task.m
-        self.goal = self.task.position(sc.robot.forward(sc.q0)).copy()
-        self.goal_q = sc.q0.copy()
-        self._zero = np.zeros(self.m)
-        self.scale = 1.0
+        self.B = int(robots)
+        start = self.task.position(sc.robot.forward(sc.q0))
+        self.goal = np.tile(start, (self.B, 1))
+        self.goal_q = np.tile(sc.q0, (self.B, 1))
+        self._zero = np.zeros((self.B, self.m))
+        self.scale = np.ones(self.B)
+        self.done = np.zeros(self.B, dtype=bool)
+        self.progress = np.zeros(self.B)
 
-    def reset(self, rng: np.random.Generator | None) -> None:
-        self.scale = 1.0
-        if rng is None:
-            return
+    def draw(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """One goal from ``rng``: (task position (m,) m, configuration (n,) rad)."""
         for _ in range(self.max_tries):
             q = rng.uniform(self.lower, self.upper)
             kin = self.robot.forward(q)
@@ -99,20 +111,26 @@ class ReachTask:
             if self.region is not None and not (np.all(p >= self.region[0]) and np.all(p <= self.region[1])):
                 continue
             if np.all(self.constraints.evaluate(kin, 0.0).sigma <= self._limit):
-                self.goal = p.copy()
-                self.goal_q = q
-                return
+                return p.copy(), q
         raise RuntimeError(f"no goal inside the constraints (margin {self.margin}) in {self.max_tries} draws; "
                            "widen the goal box or lower goal.margin")
 
-    def advance(self, time_scale: float, dt: float) -> None:
-        self.scale = time_scale
+    def reset(self, mask: np.ndarray | None = None, rngs=None) -> None:
+        """A new goal for the robots ``mask`` (B,) bool (default all), each from its generator ``rngs[b]`` (None: the
+        goals stay)."""
+        m = np.ones(self.B, dtype=bool) if mask is None else mask
+        self.scale[m] = 1.0
+        if rngs is None:
+            return
+        for b in np.flatnonzero(m):
+            self.goal[b], self.goal_q[b] = self.draw(rngs[b])
+
+    def advance(self, time_scale: np.ndarray, dt: float, running: np.ndarray | None = None) -> None:
+        self.scale = np.asarray(time_scale, dtype=float).copy() if running is None else \
+            np.where(running, time_scale, self.scale)
 
     def target(self) -> tuple[np.ndarray, np.ndarray]:
         return self.goal, self._zero
-
-    done = False
-    progress = 0.0
 
     def velocity_bound(self) -> np.ndarray:
         return np.ones(self.m)
@@ -124,5 +142,6 @@ def task_kind(scenario) -> str:
     return "reach" if scenario.goal is not None else "track"
 
 
-def make_task(scenario) -> TrackTask | ReachTask:
-    return ReachTask(scenario) if task_kind(scenario) == "reach" else TrackTask(scenario)
+def make_task(scenario, robots: int = 1) -> TrackTask | ReachTask:
+    """The scenario's task for ``robots`` arms."""
+    return (ReachTask if task_kind(scenario) == "reach" else TrackTask)(scenario, robots)

@@ -1,7 +1,8 @@
-"""Backends: what moves the arm for one control period. ``kinematic`` (Assumption 1) or ``pybullet``.
+"""Backends: what moves B arms for one control period. ``kinematic`` (Assumption 1) or ``pybullet``.
 
-Both take the joint velocity to apply (n,) rad/s and advance one control period ``dt`` (s). ``read`` returns
-fresh arrays of the joint positions (n,) rad and velocities (n,) rad/s.
+Both take the joint velocities to apply (B, n) rad/s and the robots running (B,) bool, and advance one control period
+``dt`` (s); ``read`` returns the joint positions (B, n) rad and velocities (B, n) rad/s (arrays the next period does
+not change); ``reset(q, qdot, mask)`` puts the robots ``mask`` at q (B, n).
 """
 
 from __future__ import annotations
@@ -9,27 +10,10 @@ from __future__ import annotations
 import numpy as np
 
 from ..control.simulator import KinematicBackend
+from .bullet_client import connect
 
 BACKENDS = ("pybullet", "kinematic")
-__all__ = ["BACKENDS", "KinematicBackend", "PyBulletBackend", "connect", "connect_arm", "effort_check"]
-
-
-def connect(gui: bool) -> int:
-    """A new PyBullet client: DIRECT, or the GUI. Without a display the GUI would end the whole process (PyBullet
-    calls exit), so that case is refused here with an error."""
-    import os
-    import sys
-
-    import pybullet as p
-
-    display = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
-    if gui and sys.platform.startswith("linux") and not display:
-        raise RuntimeError("render_mode='human' opens the PyBullet GUI, which needs a display (DISPLAY is not set); "
-                           "use render_mode='rgb_array' on a headless machine")
-    client = p.connect(p.GUI if gui else p.DIRECT)
-    if client < 0:
-        raise RuntimeError("cannot connect to PyBullet" + (" (GUI: is another GUI open?)" if gui else ""))
-    return client
+__all__ = ["BACKENDS", "CHUNK", "Clients", "KinematicBackend", "connect", "connect_arm", "effort_check", "make_backend"]
 
 
 def connect_arm(scenario, gui: bool = False):
@@ -48,63 +32,72 @@ def connect_arm(scenario, gui: bool = False):
         raise
 
 
-class PyBulletBackend:
-    """The arm in PyBullet (DIRECT, or GUI), each joint a velocity motor within the URDF's force limit.
-
-    One physics step per control period (the physics step is the control period ``dt``), gravity -9.81 m/s^2
-    along world z. The scenario's URDF is its file, or one generated from the model's parameters. The scenario's
-    obstacles are fixed bodies (``obstacles``, ``smgym.envs.obstacle_bodies``; keep-out zones drawn only), the
-    moving ones placed at their poses before each step (``t``, s since the reset).
-    """
+class Clients:
+    """B arms on PyBullet as several ``PyBulletBatch`` clients of at most ``CHUNK`` robots each: one client's step
+    grows faster than linearly in its robots beyond that (``smgym.envs.bullet_batch``). The same interface as one
+    batch: ``reset``, ``read``, ``apply`` with arrays (B, n), ``t`` (B,), ``close``."""
 
     name = "pybullet"
 
-    def __init__(self, scenario, dt: float, *, gui: bool = False):
-        import pybullet as p
+    def __init__(self, batches: list):
+        self.batches = batches
+        self.num_robots = sum(b.num_robots for b in batches)
+        edges = np.cumsum([0] + [b.num_robots for b in batches])
+        self._parts = [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
+        self.client = batches[0].client
 
-        self._p = p
-        self.dt = float(dt)
-        self.n = scenario.robot.n
-        self.client, self.arm = connect_arm(scenario, gui)
-        cid = self.client
-        p.setTimeStep(self.dt, physicsClientId=cid)
-        p.setPhysicsEngineParameter(numSubSteps=0, deterministicOverlappingPairs=1, physicsClientId=cid)
-        p.setGravity(0.0, 0.0, -9.81, physicsClientId=cid)
-        if gui:
-            p.configureDebugVisualizer(p.COV_ENABLE_GUI, 0, physicsClientId=cid)
-        self._step_sim = p.stepSimulation
-        self._kw = {"physicsClientId": cid}
-        self.obstacles = None
-        self.t = 0.0  # s, the time of the next physics step (the moving obstacles' clock)
-        if scenario.obstacles:
-            from .obstacle_bodies import ObstacleBodies
+    @property
+    def t(self) -> np.ndarray:
+        return np.concatenate([b.t for b in self.batches])
 
-            self.obstacles = ObstacleBodies(cid, scenario.obstacles)
-
-    def reset(self, q: np.ndarray, qdot: np.ndarray | None = None) -> None:
-        self.arm.reset(q, qdot)
-        self.t = 0.0
-        if self.obstacles is not None:
-            self.obstacles.place(0.0)
+    def reset(self, q: np.ndarray, qdot: np.ndarray | None = None, mask: np.ndarray | None = None) -> None:
+        for batch, s in zip(self.batches, self._parts):
+            batch.reset(q[s], None if qdot is None else qdot[s], None if mask is None else mask[s])
 
     def read(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.arm.read()
+        parts = [b.read() for b in self.batches]
+        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
-    def apply(self, qdot: np.ndarray) -> None:
-        self.arm.command(qdot)
-        if self.obstacles is not None:
-            self.obstacles.place(self.t)
-        self.t += self.dt
-        try:
-            self._step_sim(**self._kw)
-        except self._p.error:
-            raise RuntimeError(f"PyBullet client {self.client} is not connected (it died or was disconnected); "
-                               "create a new environment") from None
+    def apply(self, qdot: np.ndarray, running: np.ndarray | None = None) -> None:
+        for batch, s in zip(self.batches, self._parts):
+            batch.apply(qdot[s], None if running is None else running[s])
 
     def close(self) -> None:
-        if self.client is not None and self._p.isConnected(self.client):
-            self._p.disconnect(self.client)
-        self.client = None
+        for b in self.batches:
+            b.close()
+
+
+CHUNK = 16  # robots per PyBullet client (a client's step cost per robot grows beyond ~16-32)
+
+
+def make_backend(name: str, scenario, dt: float, robots: int = 1, *, motions: list | None = None,
+                 gui: bool = False):
+    """What moves B arms of ``scenario`` for one control period dt (s): "kinematic" (``KinematicBackend``, Assumption
+    1, the joints' position limits as hard stops) or "pybullet" (``PyBulletBatch``: up to ``CHUNK`` arms in one
+    client, more in several, ``Clients``; ``motions`` per robot its moving obstacles' motion objects; ``gui`` the
+    PyBullet GUI, one robot)."""
+    if name not in BACKENDS:
+        raise ValueError(f"unknown backend {name!r}; valid backends are {list(BACKENDS)}")
+    if name == "kinematic":
+        lim = scenario.robot.limits
+        return KinematicBackend(scenario.robot.n, dt, lim.lower, lim.upper, robots)
+    from .bullet_batch import PyBulletBatch
+
+    if gui and robots != 1:
+        raise ValueError(f"the PyBullet GUI shows one robot, got robots={robots}")
+    if robots <= CHUNK:
+        return PyBulletBatch(scenario, dt, robots, motions=motions, gui=gui)
+    batches = []
+    try:
+        for start in range(0, robots, CHUNK):
+            size = min(CHUNK, robots - start)
+            batches.append(PyBulletBatch(scenario, dt, size,
+                                         motions=None if motions is None else motions[start:start + size]))
+    except BaseException:
+        for b in batches:
+            b.close()
+        raise
+    return Clients(batches)
 
 
 def effort_check(scenario, samples: int = 400, seed: int = 0) -> tuple[np.ndarray, float]:

@@ -1,4 +1,4 @@
-"""Faults that real arms have, injected between the arm and its filter, one control period at a time.
+"""Faults that real arms have, injected between B arms and their filter, one control period at a time.
 
 - ``joint_noise`` (rad) and ``velocity_noise`` (rad/s): standard deviations of white Gaussian encoder noise on the
   q and q_dot the filter sees (the arm itself, the cost and the observation keep the true values);
@@ -6,18 +6,42 @@
   until the first output arrives);
 - ``command_dropout`` (probability in [0, 1)): a period's output is lost and the motors hold the last one they got.
 
-Drawn from the environment's own generator (``env.np_random``), so a seeded reset replays the same faults.
+Each robot draws its faults from its own generator (the environment's ``np_random``, or robot b's in a vector
+environment), in blocks of ``BLOCK`` periods, so a seeded reset replays the same faults and robot b of a vector
+environment sees the faults of a scalar one seeded like it. Each robot may have its own sizes (domain randomisation:
+``Faults.resize``).
 """
 
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
 FAULT_KWARGS = ("action_delay", "joint_noise", "velocity_noise", "command_dropout")
+BLOCK = 256  # periods of noise and dropout draws a robot takes from its generator at a time
+
+
+def check_delay(name: str, d) -> int:
+    """A whole number of control periods >= 0, or ValueError naming ``name``."""
+    if isinstance(d, bool) or not isinstance(d, (int, np.integer)) or d < 0:
+        raise ValueError(f"{name} must be a whole number of control periods >= 0, got {d!r}")
+    return int(d)
+
+
+def check_std(name: str, v) -> float:
+    """A finite standard deviation >= 0, or ValueError naming ``name``."""
+    if not isinstance(v, (int, float, np.number)) or isinstance(v, bool) or not math.isfinite(v) or v < 0:
+        raise ValueError(f"{name} must be a finite standard deviation >= 0, got {v!r}")
+    return float(v)
+
+
+def check_probability(name: str, p) -> float:
+    """A probability in [0, 1), or ValueError naming ``name``."""
+    if not isinstance(p, (int, float, np.number)) or isinstance(p, bool) or not (0.0 <= p < 1.0):
+        raise ValueError(f"{name} must be a probability in [0, 1), got {p!r}")
+    return float(p)
 
 
 @dataclass(frozen=True)
@@ -30,16 +54,10 @@ class FaultSpec:
     command_dropout: float = 0.0
 
     def __post_init__(self) -> None:
-        d = self.action_delay
-        if isinstance(d, bool) or not isinstance(d, (int, np.integer)) or d < 0:
-            raise ValueError(f"action_delay must be a whole number of control periods >= 0, got {d!r}")
-        for name in ("joint_noise", "velocity_noise"):
-            v = getattr(self, name)
-            if not isinstance(v, (int, float, np.number)) or isinstance(v, bool) or not math.isfinite(v) or v < 0:
-                raise ValueError(f"{name} must be a finite standard deviation >= 0, got {v!r}")
-        p = self.command_dropout
-        if not isinstance(p, (int, float, np.number)) or isinstance(p, bool) or not (0.0 <= p < 1.0):
-            raise ValueError(f"command_dropout must be a probability in [0, 1), got {p!r}")
+        check_delay("action_delay", self.action_delay)
+        check_std("joint_noise", self.joint_noise)
+        check_std("velocity_noise", self.velocity_noise)
+        check_probability("command_dropout", self.command_dropout)
 
     @property
     def sensing(self) -> bool:
@@ -51,44 +69,104 @@ class FaultSpec:
 
 
 class Faults:
-    """The faults of ``spec`` for an n-joint arm (reset with the environment's generator).
+    """The faults of B n-joint arms, each with its own sizes (``spec``'s, until ``resize``) and generator.
 
-    Attributes:
-        dropped: periods since the reset whose output was lost.
+    Args:
+        spec: the sizes every robot starts with.
+        n: joints; robots: B.
+        max_delay: the longest action delay any robot may get (periods; default the spec's).
+
+    Attributes (B,): ``delay``, ``joint_noise``, ``velocity_noise``, ``dropout`` (the sizes), ``dropped`` (periods
+    since each robot's reset whose output was lost).
     """
 
-    def __init__(self, spec: FaultSpec, n: int):
-        self.spec = spec
-        self.n = int(n)
-        self._rng: np.random.Generator | None = None
-        self._queue: deque[np.ndarray] = deque()
-        self._held = np.zeros(self.n)
-        self.dropped = 0
+    def __init__(self, spec: FaultSpec, n: int, robots: int = 1, *, max_delay: int | None = None):
+        self.spec, self.n, self.B = spec, int(n), int(robots)
+        B = self.B
+        self.delay = np.full(B, spec.action_delay, dtype=np.int64)
+        self.joint_noise, self.velocity_noise = np.full(B, spec.joint_noise), np.full(B, spec.velocity_noise)
+        self.dropout = np.full(B, spec.command_dropout)
+        self.max_delay = spec.action_delay if max_delay is None else max(int(max_delay), spec.action_delay)
+        self.dropped = np.zeros(B, dtype=np.int64)
+        self._rngs: list = [None] * B
+        self._normal = np.zeros((B, BLOCK, 2 * self.n))  # standard normals: q noise, then q_dot noise
+        self._uniform = np.zeros((B, BLOCK))
+        self._next = np.full(B, BLOCK, dtype=np.int64)  # next unused normals per robot (BLOCK: draw a new block)
+        self._next_u = np.full(B, BLOCK, dtype=np.int64)  # the same for the uniforms
+        self._held = np.zeros((B, self.n))
+        self._queue = np.zeros((B, self.max_delay + 1, self.n))  # a ring of the last max_delay + 1 outputs
+        self._sent = np.zeros(B, dtype=np.int64)  # outputs sent since the reset
+        self._rows = np.arange(B)
 
-    def reset(self, rng: np.random.Generator) -> None:
-        self._rng = rng
-        self._queue.clear()
-        self._queue.extend(np.zeros(self.n) for _ in range(self.spec.action_delay))
-        self._held[:] = 0.0
-        self.dropped = 0
+    @property
+    def sensing(self) -> bool:
+        return bool((self.joint_noise > 0.0).any() or (self.velocity_noise > 0.0).any())
 
-    def sense(self, q: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """What the encoders report for the true q (n,) rad and q_dot (n,) rad/s: new arrays when noisy."""
-        s, rng = self.spec, self._rng
-        if s.joint_noise > 0.0:
-            q = q + rng.normal(0.0, s.joint_noise, self.n)
-        if s.velocity_noise > 0.0:
-            qdot = qdot + rng.normal(0.0, s.velocity_noise, self.n)
-        return q, qdot
+    def resize(self, mask: np.ndarray, *, delay=None, joint_noise=None, velocity_noise=None, dropout=None) -> None:
+        """New sizes (B,) for the robots ``mask`` (B,) bool (each keyword, when given, an array (B,) of which those
+        robots' entries are taken): a delay beyond ``max_delay`` is a ValueError."""
+        if delay is not None:
+            d = np.asarray(delay)[mask]
+            if d.size and d.max() > self.max_delay:
+                raise ValueError(f"action delay {int(d.max())} exceeds the {self.max_delay} periods allowed")
+            self.delay[mask] = d
+        for name, value in (("joint_noise", joint_noise), ("velocity_noise", velocity_noise), ("dropout", dropout)):
+            if value is not None:
+                getattr(self, name)[mask] = np.asarray(value)[mask]
 
-    def transmit(self, qdot: np.ndarray) -> np.ndarray:
-        """The velocity (n,) rad/s the motors receive this period when the filter sends ``qdot``."""
-        s = self.spec
-        if s.command_dropout > 0.0 and self._rng.random() < s.command_dropout:
-            self.dropped += 1
-        else:
-            self._held = np.array(qdot, dtype=float)
-        if s.action_delay == 0:
-            return self._held
-        self._queue.append(self._held)
-        return self._queue.popleft()
+    def reset(self, mask: np.ndarray | None, rngs) -> None:
+        """Robots ``mask`` (B,) bool (default all) start again: no outputs queued or held, each drawing from its
+        generator ``rngs[b]``."""
+        m = np.ones(self.B, dtype=bool) if mask is None else mask
+        for b in np.flatnonzero(m):
+            self._rngs[b] = rngs[b]
+        self._next[m] = self._next_u[m] = BLOCK
+        self._held[m] = 0.0
+        self._queue[m] = 0.0
+        self._sent[m] = 0
+        self.dropped[m] = 0
+
+    def _normals(self, running: np.ndarray) -> np.ndarray:
+        """This period's standard normals (B, 2n) of the running robots (q noise, then q_dot noise); a robot draws a
+        new block from its generator when its last one is used up."""
+        for b in np.flatnonzero(running & (self._next >= BLOCK)):
+            self._normal[b] = self._rngs[b].standard_normal((BLOCK, 2 * self.n))
+            self._next[b] = 0
+        z = self._normal[self._rows, np.minimum(self._next, BLOCK - 1)]
+        self._next += running
+        return z
+
+    def _uniforms(self, running: np.ndarray) -> np.ndarray:
+        """This period's uniforms (B,) of the running robots, for the dropout (blocks as ``_normals``)."""
+        for b in np.flatnonzero(running & (self._next_u >= BLOCK)):
+            self._uniform[b] = self._rngs[b].random(BLOCK)
+            self._next_u[b] = 0
+        u = self._uniform[self._rows, np.minimum(self._next_u, BLOCK - 1)]
+        self._next_u += running
+        return u
+
+    def sense(self, q: np.ndarray, qdot: np.ndarray, running: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """What the encoders report for the true q (B, n) rad and q_dot (B, n) rad/s of the robots ``running`` (B,)
+        bool: new arrays."""
+        z = self._normals(running)
+        n = self.n
+        return q + self.joint_noise[:, None] * z[:, :n], qdot + self.velocity_noise[:, None] * z[:, n:]
+
+    def transmit(self, qdot: np.ndarray, running: np.ndarray) -> np.ndarray:
+        """The velocities (B, n) rad/s the motors receive this period when the filter sends ``qdot`` (B, n) (the
+        robots not ``running`` keep their queues)."""
+        take = running
+        if (self.dropout > 0.0).any():
+            lost = running & (self._uniforms(running) < self.dropout)
+            self.dropped += lost
+            take = running & ~lost
+        np.copyto(self._held, qdot, where=take[:, None])
+        if self.max_delay == 0:
+            return self._held.copy()
+        rows, slot = self._rows, self._sent % (self.max_delay + 1)
+        latest = self._queue[rows, slot]
+        latest[running] = self._held[running]
+        self._queue[rows, slot] = latest
+        out = self._queue[rows, (self._sent - self.delay) % (self.max_delay + 1)]
+        self._sent += running
+        return out

@@ -38,7 +38,7 @@ def track(env, settle: float = 0.5) -> Rollout:
     unsupervised: set = set()
     while True:
         kin = env.kinematics
-        p_ref, dv = env.task.reference()
+        p_ref, dv = (x[0] for x in env.task.reference())
         qdot_cmd = sc.resolver(point.jacobian(kin)).pinv @ sc.controller.command(point.position(kin), p_ref, dv)
         _, _, terminated, truncated, info = env.step(qdot_cmd / env.v_max)
         clipped += info["action_clipped"]

@@ -20,11 +20,12 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
+from .arms import INFO_KEYS as ARM_INFO_KEYS
 from .vector_env import ArmVectorEnv
 
-#: the per-robot info keys handed to SB3 (the scalar environment's names)
-INFO_KEYS = ("cost", "max_violation", "tracking_error", "f_ar", "action_clipped", "speed_clipped", "t", "progress",
-             "interventions", "stops", "is_success")
+#: the per-robot info keys handed to SB3: the environments' (``smgym.envs.arms.INFO_KEYS``) but the filter's
+#: diagnostics
+INFO_KEYS = tuple(k for k in ARM_INFO_KEYS if k != "filter") + ("is_success",)
 
 
 class SB3VecEnv(VecEnv):

@@ -73,12 +73,12 @@ class Viewer:
     def render(self) -> np.ndarray | None:
         env = self.env
         if self.arm is not None:
-            self.arm.reset(env.backend.read()[0])
+            self.arm.reset(env.joint_state()[0])
         self.drawing.update(env.elapsed_steps * env.dt)
         if self.obstacles is not None:
             self.obstacles.place(env.elapsed_steps * env.dt)
         if env.task.kind == "reach":
-            self.drawing.set_goal(embed(env.point.axes, env.task.goal))
+            self.drawing.set_goal(embed(env.point.axes, env.task.goal[0]))
         if not self.gui:
             return self.camera.capture(self.client, self.drawing)
         period = 1.0 / env.metadata["render_fps"]

@@ -1,11 +1,12 @@
-"""Safety filters for the environments' control loop: one interface, several filters."""
+"""Safety filters for the control loop: one interface, several filters, for one arm (``Filter``) and for B arms at
+once (``BatchFilter``)."""
 
 from __future__ import annotations
 
-from .base import ArmState, Filter, PassThrough
+from .base import ArmState, BatchFilter, BatchPassThrough, Filter, PassThrough, PerRobot
 from .cbf_qp import CBFQPFilter
 from .recording import Recording
-from .sliding_mode import SlidingModeFilter
+from .sliding_mode import BatchSlidingMode, SlidingModeFilter
 
 FILTERS = {"none": PassThrough, "sliding-mode": SlidingModeFilter, "cbf-qp": CBFQPFilter}
 
@@ -27,5 +28,21 @@ def make_filter(name: str | Filter | None, scenario, **params) -> Filter:
     return FILTERS[name](scenario, **params)
 
 
-__all__ = ["FILTERS", "ArmState", "CBFQPFilter", "Filter", "PassThrough", "Recording", "SlidingModeFilter",
-           "make_filter"]
+def make_batch_filter(name, scenario, B: int, *, actuation: str = "ideal", **params) -> BatchFilter:
+    """A batched filter for B robots of ``scenario``: "none", "sliding-mode" (one compiled call for all robots) or
+    "cbf-qp" (one QP per robot), with the same parameters as ``make_filter``."""
+    if name is None or name == "none":
+        if params:
+            raise ValueError(f"the 'none' filter takes no parameters, got {sorted(params)}")
+        return BatchPassThrough(B, scenario.robot.n, scenario.constraints.size)
+    if isinstance(name, Filter):
+        raise ValueError("a vector environment needs a filter per robot: pass the filter's name and parameters "
+                         f"(filter='sliding-mode', ...), not a {type(name).__name__} object")
+    if name == "sliding-mode":
+        return BatchSlidingMode(scenario, B, actuation=actuation, **params)
+    told = {"actuation": actuation} if name == "cbf-qp" else {}
+    return PerRobot([make_filter(name, scenario, **told, **params) for _ in range(B)])
+
+
+__all__ = ["FILTERS", "ArmState", "BatchFilter", "BatchPassThrough", "BatchSlidingMode", "CBFQPFilter", "Filter",
+           "PassThrough", "PerRobot", "Recording", "SlidingModeFilter", "make_batch_filter", "make_filter"]

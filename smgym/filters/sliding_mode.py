@@ -1,7 +1,8 @@
-"""The sliding-mode supervisor of Fig. 4 as a filter in the environment's control loop.
+"""The sliding-mode supervisor of Fig. 4 as a filter in the control loop, for B robots (``BatchSlidingMode``, one
+compiled call for all of them) and for one arm (``SlidingModeFilter``, its batch of one).
 
-mode "task": the paper's form. The correction B b_SM acts in the null space of the task Jacobian (B from its
-SVD, eqs. 5-8, computed only in samples that need it) and f_AR slows the task (Sec. 4.3).
+mode "task": the paper's form. The correction B b_SM acts in the null space of the task Jacobian (B = I - J^+ J,
+eq. 6, made only in samples that need it) and f_AR slows the task (Sec. 4.3).
 mode "joint": B = I, so the correction may use every joint (for sources that know no task).
 """
 
@@ -13,9 +14,10 @@ import math
 import numpy as np
 
 from ..control.actuation import ACTUATION, BRAKE_SHARE, RateLimiter
-from ..resolution import NullSpace
 from ..supervisor import SlidingModeSupervisor, SupervisorParams
-from .base import ArmState, Filter
+from ..supervisor.batch import BatchSupervisor
+from ..supervisor.kernels import STOPS
+from .base import ArmState, BatchFilter, Filter
 
 MODES = ("task", "joint")
 GUARD = 1.0  # the default block_violation: the filter stops the task beyond its own bound (51)
@@ -35,8 +37,68 @@ def filter_params(scenario, params: dict) -> SupervisorParams:
     return dataclasses.replace(scenario.supervisor, **params)
 
 
+class BatchSlidingMode(BatchFilter):
+    """q_dot = f_AR q_dot_cmd + B b_SM (eqs. 6, 38) for B robots of a scenario, in one compiled call per period
+    (``smgym.supervisor.BatchSupervisor``). The arguments are ``SlidingModeFilter``'s, with B robots."""
+
+    name = "sliding-mode"
+
+    def __init__(self, scenario, B: int, mode: str = "task", *, actuation: str = "ideal",
+                 brake_share: float | None = BRAKE_SHARE, **params):
+        sc = scenario
+        super().__init__(B, sc.robot.n, sc.constraints.size)
+        if mode not in MODES:
+            raise ValueError(f"unknown mode {mode!r}; valid modes are {list(MODES)}")
+        if actuation not in ACTUATION:
+            raise ValueError(f"unknown actuation {actuation!r}; valid ones are {list(ACTUATION)}")
+        self.mode, self.actuation = mode, actuation
+        p = filter_params(sc, params)
+        limiter = None
+        if actuation == "limited":  # the filter's own model of the joints' velocity interface, robot by robot
+            lim = sc.robot.limits
+            limiter = RateLimiter(lim.velocity, lim.acceleration, sc.Ts, robots=self.B)
+        else:
+            brake_share = None
+        self.supervisor = BatchSupervisor(sc.constraints.K, self.n, self.B, p, names=sc.constraints.names,
+                                          resolver=sc.resolver if mode == "task" else None, limiter=limiter,
+                                          brake_share=brake_share)
+        self.chattering_bound = self.supervisor.chattering_bound
+        self.names = sc.constraints.names
+        self._J = mode == "task" or limiter is not None  # the task Jacobians: B, or the progress of a limited output
+
+    def reset(self, mask: np.ndarray | None = None) -> None:
+        super().reset(mask)
+        self.supervisor.reset(mask)
+
+    def check_start(self, state: ArmState, mask: np.ndarray | None = None) -> None:
+        """Refuse an initial state outside the constraints unless the supervisor may drive it in
+        (``initial="reach"``): InitialStateError naming the constraints (``BatchSupervisor.check_initial``)."""
+        self.supervisor.check_initial(state.sigma, mask)
+
+    def __call__(self, state: ArmState, qdot_cmd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        sup = self.supervisor
+        if sup.limiter is not None:
+            sup.limiter.measured(state.qdot)
+        qdot = sup.step(state.sigma, state.grad, state.dsdt, state.J if self._J else None, qdot_cmd)
+        # with limits the reference waits for the arm: the time-scale the output really moves the task at (an output
+        # within reach is f_AR q_dot_cmd + B b_SM, whose progress is f_AR, as without limits)
+        scale = sup.time_scale if sup.limiter is None else sup.progress
+        self.stops += sup.stop > 0
+        # an intervention changes the applied velocity or the time scale; without B b_SM and with f_AR = 1 and no
+        # block the output is 1 * q_dot_cmd, the command itself
+        self.interventions += (scale != 1.0) | (sup.corrected & (qdot != qdot_cmd).any(axis=1))
+        return qdot, scale.copy()
+
+    def diagnostics(self) -> dict:
+        sup = self.supervisor
+        return {**super().diagnostics(), "mode": self.mode, "active": sup.active.copy(), "f_ar": sup.f_used.copy(),
+                "blocked": np.array([STOPS[c] if c > 0 else None for c in sup.stop], dtype=object),
+                "b_sm_norm": np.linalg.norm(sup.b_sm, axis=1)}
+
+
 class SlidingModeFilter(Filter):
-    """q_dot = f_AR q_dot_cmd + B b_SM (eqs. 6, 38) for a scenario's constraints.
+    """q_dot = f_AR q_dot_cmd + B b_SM (eqs. 6, 38) for a scenario's constraints, on one arm (``BatchSlidingMode``
+    of one robot, ``batch``).
 
     Args:
         scenario: the scenario (robot, constraints with their K, resolver, supervisor parameters).
@@ -65,65 +127,54 @@ class SlidingModeFilter(Filter):
 
     In task mode the task point's own rows fail eq. (44) (footnote 6): by default (``non_transversal="block"``,
     the paper's Sec. 4.4) the arm is stopped when the command drives one of them out. ``non_transversal="yield"``
-    supervises them with B = I instead (``smgym.supervisor.yielding``): the task gives way along them and the arm
-    keeps moving; the promise (51) then covers them too.
+    supervises them with B = I instead: the task gives way along them and the arm keeps moving; the promise (51)
+    then covers them too.
+
+    Attributes:
+        batch: the ``BatchSlidingMode`` of one robot that runs it (``as_batch``).
+        supervisor: its supervisor, as ``SlidingModeSupervisor`` (``info``: the last sample's ``StepInfo``).
     """
 
     name = "sliding-mode"
 
     def __init__(self, scenario, mode: str = "task", *, actuation: str = "ideal",
                  brake_share: float | None = BRAKE_SHARE, **params):
-        sc = scenario
-        super().__init__(sc.robot.n, sc.constraints.size)
-        if mode not in MODES:
-            raise ValueError(f"unknown mode {mode!r}; valid modes are {list(MODES)}")
-        if actuation not in ACTUATION:
-            raise ValueError(f"unknown actuation {actuation!r}; valid ones are {list(ACTUATION)}")
-        p = filter_params(sc, params)
-        self.mode = mode
-        self.actuation = actuation
-        self.names = sc.constraints.names
-        limiter = None
-        if actuation == "limited":
-            lim = sc.robot.limits
-            limiter = RateLimiter(lim.velocity, lim.acceleration, sc.Ts)
-        else:
-            brake_share = None
-        self.supervisor = SlidingModeSupervisor(sc.constraints.K, self.n, p, names=sc.constraints.names,
-                                                limiter=limiter, brake_share=brake_share)
-        self.chattering_bound = self.supervisor.chattering_bound
-        self._null = NullSpace(sc.resolver)
+        self.batch = BatchSlidingMode(scenario, 1, mode, actuation=actuation, brake_share=brake_share, **params)
+        super().__init__(self.batch.n, self.batch.N)
+        self.mode, self.actuation, self.names = mode, actuation, self.batch.names
+        self.supervisor = SlidingModeSupervisor.of(self.batch.supervisor)
+        self.chattering_bound = self.batch.chattering_bound
+
+    @property
+    def interventions(self) -> int:
+        return int(self.batch.interventions[0])
+
+    @interventions.setter
+    def interventions(self, value: int) -> None:
+        self.batch.interventions[0] = value
+
+    @property
+    def stops(self) -> int:
+        return int(self.batch.stops[0])
+
+    @stops.setter
+    def stops(self, value: int) -> None:
+        self.batch.stops[0] = value
+
+    def as_batch(self) -> BatchSlidingMode:
+        return self.batch
 
     def reset(self) -> None:
-        self.supervisor.reset()
-        self.stops = 0
+        self.batch.reset()
 
     def check_start(self, state: ArmState) -> None:
         """Refuse an initial state outside the constraints unless the supervisor may drive it in
         (``initial="reach"``): InitialStateError naming the constraints (``SlidingModeSupervisor.check_initial``)."""
-        self.supervisor.check_initial(state.sigma)
+        self.batch.check_start(state.batch_of_one())
 
     def __call__(self, state: ArmState, qdot_cmd: np.ndarray) -> tuple[np.ndarray, float]:
-        if self.mode == "task":
-            self._null.update(state.J)  # eq. (6): the task's null-space projector, made when needed
-            B = self._null
-        else:
-            B = None  # B = I
-        sup = self.supervisor
-        if sup.limiter is not None:
-            sup.limiter.measured(state.qdot)
-        qdot = sup.step(state.sigma, state.grad, state.dsdt, B, qdot_cmd, J=state.J)
-        info = sup.info
-        # with limits: the joints' limits (or a stop still braking) may slow the output, and the reference waits for
-        # the arm (an output within reach is f_AR q_dot_cmd + B b_SM, whose progress is f_AR, as without limits)
-        scale = sup.time_scale if sup.limiter is None else sup.progress
-        if info.blocked is not None:
-            self.stops += 1
-        # an intervention changes the applied velocity or the time scale; without B b_SM and with f_AR = 1 and no
-        # block the output is 1 * q_dot_cmd, the command itself
-        if scale != 1.0 or (info.corrected and (qdot != qdot_cmd).any()):
-            self.interventions += 1
-        return qdot, scale
+        qdot, scale = self.batch(state.batch_of_one(), qdot_cmd[None])
+        return qdot[0], float(scale[0])
 
     def diagnostics(self) -> dict:
         sup = self.supervisor

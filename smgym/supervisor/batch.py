@@ -209,6 +209,11 @@ class BatchSupervisor:
     engaged = _flag(k.ENGAGED, "(B,) bool: the variant's rules ran in the last sample.")
     reaching = _flag(k.REACHING, "(B,) bool: the robot is being driven into Phi from outside (footnote 4).")
 
+    @property
+    def sampled(self) -> np.ndarray:
+        """(B,) bool: the robot has had a sample since its reset."""
+        return self._cs[:, k.FIRST] == 0
+
     def idle(self) -> np.ndarray:
         """(B,) b_SM and b_Y exactly 0: with f_AR = 1 and no block the next sample returns the command unchanged
         (with a limiter: as far as the joints can follow it)."""

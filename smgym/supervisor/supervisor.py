@@ -48,30 +48,50 @@ class SlidingModeSupervisor:
 
     Attributes:
         batch: the ``BatchSupervisor`` of one robot that runs the samples.
-        info: the last sample's ``StepInfo`` (None after a reset).
+        info: the last sample's ``StepInfo`` (None after a reset); time_scale: its time-scale.
         law_fallbacks: samples since the reset in which the qp law fell back to eq. (35) (rows in B; the yielding
             rows' in ``yield_fallbacks``).
     """
 
     def __init__(self, K, n: int, params: SupervisorParams, names: Sequence[str] | None = None, *,
                  limiter: RateLimiter | None = None, brake_share: float | None = None):
-        self.batch = BatchSupervisor(K, n, 1, params, task=True, names=names, limiter=limiter,
-                                     brake_share=brake_share)
-        b = self.batch
-        self.N, self.n, self.K, self.names, self.params = b.N, b.n, b.K, b.names, params
-        self.Ts, self.u_plus, self.alpha = params.Ts, params.u_plus, params.alpha
-        self.chattering_bound = b.chattering_bound
-        self.limiter, self.brake_share = limiter, brake_share
-        self._yield = params.non_transversal == "yield"
+        self._view(BatchSupervisor(K, n, 1, params, task=True, names=names, limiter=limiter,
+                                   brake_share=brake_share))
         self.reset()
+
+    @classmethod
+    def of(cls, batch: BatchSupervisor) -> SlidingModeSupervisor:
+        """The supervisor of an existing ``BatchSupervisor`` of one robot (its state, not a copy)."""
+        if batch.B != 1:
+            raise ValueError(f"a SlidingModeSupervisor is a batch of one robot, got B = {batch.B}")
+        view = cls.__new__(cls)
+        view._view(batch)
+        return view
+
+    def _view(self, batch: BatchSupervisor) -> None:
+        self.batch = b = batch
+        self.N, self.n, self.K, self.names, self.params = b.N, b.n, b.K, b.names, b.params
+        self.Ts, self.u_plus, self.alpha = b.params.Ts, b.params.u_plus, b.params.alpha
+        self.chattering_bound = b.chattering_bound
+        self.limiter, self.brake_share = b.limiter, b.brake_share
+        self._yield = b.params.non_transversal == "yield"
 
     def reset(self) -> None:
         """Back to the initial state: b_SM = 0, f_AR = 1."""
         self.batch.reset()
-        if self.limiter is not None:
+        if self.limiter is not None and self.limiter.robots is None:
             self.limiter.reset()
-        self.time_scale = 1.0
-        self.info: StepInfo | None = None
+
+    @property
+    def info(self) -> StepInfo | None:
+        """The last sample's ``StepInfo`` (a fresh copy at each access; None before the first sample after a
+        reset)."""
+        return self.batch.info(0) if self.batch.sampled[0] else None
+
+    @property
+    def time_scale(self) -> float:
+        """The factor for the reference's motion rate after the last sample (f_AR, 0 while blocked)."""
+        return float(self.batch.time_scale[0])
 
     @property
     def law_fallbacks(self) -> int:
@@ -145,8 +165,6 @@ class SlidingModeSupervisor:
             qdot = batch.step(sigma[None], grad[None], dsdt[None], Jb, qdot_cmd[None], B=B[None])
         else:
             qdot = batch.step(sigma[None], grad[None], dsdt[None], B.J[None], qdot_cmd[None], resolver=B.resolver)
-        self.time_scale = float(batch.time_scale[0])
-        self.info = batch.info(0)
         return qdot[0]
 
     def _shape_error(self, sigma, grad, dsdt, B, qdot_cmd):
