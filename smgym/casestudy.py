@@ -83,7 +83,7 @@ def run(scenario: Scenario, filter: str = "sliding-mode", law: str | None = None
         raise ValueError(f"scenario {sc.name} has no [reference] path (a reach task): the case study loop tracks "
                          "a reference; run reach tasks as environments")
     filt = _filter(sc, filter, law)
-    sup = getattr(filt, "supervisor", None)
+    sup = filt.supervisor.batch if isinstance(filt, SlidingModeFilter) else None  # (a BatchSupervisor of one robot)
     law_name = law or sc.supervisor.law
     Ts = sc.Ts
     cap = int(math.ceil(sc.t_max / Ts)) + 1
@@ -113,7 +113,7 @@ def run(scenario: Scenario, filter: str = "sliding-mode", law: str | None = None
         p = point.position(kin)[0]
         p_ref, dv = task.reference()
         p_ref, dv = p_ref[0], dv[0]
-        qdot_cmd = resolver(J).pinv @ controller.command(p, p_ref, dv)  # b_c = 0, (ii)
+        qdot_cmd = resolver.pinv(J) @ controller.command(p, p_ref, dv)  # b_c = 0, (ii)
         rec["t"][k], rec["lam"][k], rec["q"][k], rec["p"][k], rec["p_ref"][k] = k * Ts, task.lam[0], loop.q[0], p, p_ref
         rec["sigma"][k], rec["drive"][k] = sigma, ev.grad[0] @ qdot_cmd
         done = task.lam[0] >= sc.reference.lambda_end
@@ -125,13 +125,13 @@ def run(scenario: Scenario, filter: str = "sliding-mode", law: str | None = None
             rec["sup_ns"][k] = loop.run(qdot_cmd[None], 1, cap).filter_ns
         if sup is None:  # no filter: phi of eq. (39) with the command, for comparison
             rec["phi"][k] = sigma + sc.constraints.K * (rec["drive"][k] + ev.dsdt[0])
-        else:
-            info = sup.info
-            rec["phi"][k], rec["active"][k], rec["f_ar"][k] = info.phi, info.active, info.f_ar
-            rec["b_norm"][k] = math.sqrt(float(sup.b_sm @ sup.b_sm))
-            rec["u_lower"][k], rec["sv_min"][k], rec["blocked"][k] = info.u_lower, info.sv_min, info.blocked is not None
-            rec["unsupervised"][k, info.unsupervised] = True
-            rec["fallback"][k] = info.fallback
+        else:  # the sample's figures, straight from the supervisor's arrays (robot 0 of its batch of one)
+            rec["phi"][k], rec["active"][k], rec["f_ar"][k] = sup.phi[0], sup.active[0], sup.f_used[0]
+            b = sup.b_sm[0]
+            rec["b_norm"][k] = math.sqrt(float(b @ b))
+            rec["u_lower"][k], rec["sv_min"][k], rec["blocked"][k] = sup.u_lower[0], sup.sv_min[0], sup.stop[0] > 0
+            rec["unsupervised"][k] = sup.unsupervised[0]
+            rec["fallback"][k] = sup.fallback[0]
         k += 1
         if done:
             completed = True

@@ -234,3 +234,71 @@ def test_pybullet_backend_runs_the_arms_in_one_process():
         env.close()
         for e in one:
             e.close()
+
+
+def test_faults_follow_the_scalar_environment_robot_by_robot():
+    """Faults in the batch (delay, encoder noise, dropout, on rate-limited joints): robot i of the vector env seeded s
+    draws its faults from its own generator as the scalar env seeded s + i does, so both move alike (to 1e-12 rad)
+    through episodes that end and restart; the faults acted (commands dropped, the filter saw noise)."""
+    kw = {"filter": "sliding-mode", "frame_skip": 1, "actuation": "limited", "t_max": 0.3, "action_delay": 2,
+          "joint_noise": 1e-3, "velocity_noise": 1e-2, "command_dropout": 0.1}
+    vec = ArmVectorEnv("planar6r-reach", B, filter_params={"mode": "joint"},
+                       **{k: v for k, v in kw.items() if k != "filter"}, filter="sliding-mode")
+    envs = [ArmEnv("planar6r-reach", backend="kinematic", **kw) for _ in range(B)]
+    for e in envs:
+        e.set_filter("sliding-mode", mode="joint")
+    vec.reset(seed=7)
+    for i, e in enumerate(envs):
+        e.reset(seed=7 + i)
+    ended, dropped, worst, restarts = [False] * B, 0, 0.0, 0
+    for a in _actions(np.random.default_rng(2), 900, 6):
+        _, _, _, _, info = vec.step(a)
+        dropped += int(info["command_dropped"].sum())
+        for i, e in enumerate(envs):
+            if ended[i]:
+                e.reset()
+                ended[i], restarts = False, restarts + 1
+                continue
+            _, _, t, tr, inf = e.step(a[i])
+            ended[i] = t or tr
+            assert inf["command_dropped"] == info["command_dropped"][i]
+            worst = max(worst, float(np.abs(vec.q[i] - e.joint_state()[0]).max()))
+    assert worst <= 1e-12, worst  # measured 0.0
+    assert restarts >= 2 * B and dropped >= 100, (restarts, dropped)  # measured 9 restarts, 263 dropped periods
+
+
+def test_randomised_sizes_are_drawn_per_robot_and_episode_within_their_ranges():
+    """Domain randomisation: every reset draws each robot's action delay, encoder noise, dropout and acceleration
+    scale from its own generator, uniformly in the ranges given (the delay an integer range); the same seeds give the
+    same draws, robots and episodes differ, and the velocity interface takes the scaled limits."""
+    ranges = {"action_delay": (0, 3), "joint_noise": (0.0, 1e-3), "velocity_noise": (1e-3, 1e-2),
+              "command_dropout": (0.0, 0.2), "acceleration_scale": (0.5, 1.0)}
+    vec = ArmVectorEnv("planar6r-reach", 64, actuation="limited", **ranges)
+    arms = vec.arms
+
+    def sizes():
+        f = arms.faults
+        return np.column_stack([f.delay, f.joint_noise, f.velocity_noise, f.dropout, arms.limiter.step[:, 0] /
+                                (arms.limiter.acceleration[0] * arms.dt)])
+
+    vec.reset(seed=3)
+    first = sizes()
+    for col, (lo, hi) in enumerate(ranges.values()):
+        assert np.all((first[:, col] >= lo) & (first[:, col] <= hi)), (col, first[:, col])
+        assert len(np.unique(first[:, col])) > (3 if col == 0 else 32)  # robot by robot
+    assert set(first[:, 0].astype(int)) == {0, 1, 2, 3}
+    vec.reset()
+    assert not np.array_equal(sizes(), first)  # episode by episode
+    vec.reset(seed=3)
+    np.testing.assert_array_equal(sizes(), first)  # replayed by the seeds
+    one = ArmEnv("planar6r-reach", backend="kinematic", actuation="limited", **ranges)
+    one.reset(seed=3 + 5)
+    f = one.arms.faults
+    assert (f.delay[0], f.joint_noise[0], f.dropout[0]) == (first[5, 0], first[5, 1], first[5, 3])  # robot 5's draws
+    for bad, match in (({"action_delay": (2, 1)}, r"action_delay range \(2, 1\): low must not exceed high"),
+                       ({"acceleration_scale": (0.0, 1.0)}, r"acceleration_scale range's low must be a finite number "
+                                                            r"> 0, got 0.0"),
+                       ({"action_delay": (0, 1.5)}, r"action_delay range's high must be a whole number"),
+                       ({"joint_noise": (1e-3,)}, r"joint_noise must be a number or a \(low, high\) range")):
+        with pytest.raises(ValueError, match=match):
+            ArmVectorEnv("planar6r-reach", 2, actuation="limited", **bad)

@@ -169,7 +169,8 @@ class ConstraintSet:
                 g.evaluate(kin, t, sigma[s], grad[s], dsdt[s])
             return Evaluation(sigma, grad, dsdt)
         B = kin.q.shape[0]
-        t = np.broadcast_to(np.asarray(t, dtype=float), (B,))
+        if not (isinstance(t, np.ndarray) and t.shape == (B,) and t.dtype == np.float64):
+            t = np.full(B, float(t)) if np.ndim(t) == 0 else np.asarray(t, dtype=float).reshape(B)
         sigma, grad, dsdt = np.empty((B, N)), np.empty((B, N, n)), np.empty((B, N))
         for g, s in zip(self.groups, self.slices):
             if g.batched:

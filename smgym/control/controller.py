@@ -2,7 +2,8 @@
 
 Sec. 6.1 scales lambda_dot = f_AR lambda_dot_max and K_p = f_AR K_p_max. That equals f_AR times the command at
 full rate, so ``command`` returns the full-rate p_dot_d and the supervisor multiplies the joint command by
-f_AR (as Sec. 4.3 scales p_dot_d); the reference advances with lambda_dot = f_AR lambda_dot_max (``advance``).
+f_AR (as Sec. 4.3 scales p_dot_d); the reference advances with lambda_dot = f_AR lambda_dot_max
+(``smgym.control.tasks.TrackTask.advance``).
 """
 
 from __future__ import annotations
@@ -31,7 +32,3 @@ class KinematicController:
         e_p = p_ref - p, as in Sec. 6.1.
         """
         return task_velocity(p, p_ref, dp_dlambda * self.lambda_dot_max, self.Kp_max)
-
-    def advance(self, lam: float, f_ar: float, Ts: float) -> float:
-        """lambda after one sample of Ts (s) at lambda_dot = f_AR lambda_dot_max."""
-        return lam + Ts * f_ar * self.lambda_dot_max

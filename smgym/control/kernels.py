@@ -14,6 +14,8 @@ as one table ``limp`` (NLP, n): the rows ``INV_STEP`` 1 / (a_max dt) s/rad, ``VM
 
 from __future__ import annotations
 
+import math
+
 from ..jit import njit
 
 INV_STEP, VMAX, COEF, STEP = range(4)
@@ -128,3 +130,84 @@ def joint_step(q, qdot, vmax, dt, lower, upper, running, q_out, moved, clipped, 
             moved[b, j] = v
         clipped[b] = cut
         hits[b] = hit
+
+
+@njit(cache=True)
+def period_command(qdot, qdot_cmd, scale, vmax, run, filtered, tol2, slow, applied, prev, periods, speed_clipped,
+                   chatter, corrected) -> None:
+    """The loop's bookkeeping of one period's filter output, robot by robot for the robots ``run`` (B,) bool:
+    ``applied`` (B, n) = the filter's q_dot (B, n) limited to +-vmax (n,) (``speed_clipped`` += 1 where that cut it;
+    the command itself, unlimited, when not ``filtered``), the filter's correction c = applied - q_dot_cmd,
+    ``chatter`` += |c - prev|^2 (rad/s)^2, ``corrected`` += 1 where |c|^2 > tol2 or the time scale ``scale`` (B,) <
+    ``slow``, ``prev`` = c, ``periods`` += 1. Robots not running are left as they are."""
+    B, n = qdot.shape
+    for b in range(B):
+        if not run[b]:
+            continue
+        periods[b] += 1
+        cut = False
+        c2 = 0.0
+        jump = 0.0
+        for j in range(n):
+            v = qdot[b, j] if filtered else qdot_cmd[b, j]
+            if not filtered:  # (the command: the environments clip their actions to v_max already)
+                pass
+            elif v > vmax[j]:
+                v, cut = vmax[j], True
+            elif v < -vmax[j]:
+                v, cut = -vmax[j], True
+            applied[b, j] = v
+            c = v - qdot_cmd[b, j] if filtered else 0.0
+            d = c - prev[b, j]
+            jump += d * d
+            c2 += c * c
+            prev[b, j] = c
+        speed_clipped[b] += cut
+        chatter[b] += jump
+        corrected[b] += c2 > tol2 or scale[b] < slow
+
+
+@njit(cache=True)
+def period_end(qdot, sigma, run, done, steps, max_steps, last_qdot, peak, violated, cost, worst) -> bool:
+    """The loop's bookkeeping at the end of one period, for the robots ``run`` (B,) bool: ``last_qdot`` (B, n) = the
+    velocity applied, ``qdot`` (B, n); ``peak`` (B, N) = max(peak, sigma) and, where some sigma_i > 0, ``violated``
+    += 1, ``cost`` += sum_i max(sigma_i, 0) and ``worst`` = max(worst, max_i sigma_i); then ``run`` drops the robots
+    whose task is ``done`` or whose ``steps`` reached ``max_steps``. Returns whether any robot still runs."""
+    B, N = sigma.shape
+    any_left = False
+    for b in range(B):
+        if not run[b]:
+            continue
+        for j in range(qdot.shape[1]):
+            last_qdot[b, j] = qdot[b, j]
+        run[b] = not done[b] and steps[b] < max_steps
+        any_left = any_left or run[b]
+        top = -math.inf
+        over = 0.0
+        for i in range(N):
+            s = sigma[b, i]
+            if s > peak[b, i]:
+                peak[b, i] = s
+            if s > top:
+                top = s
+            if s > 0.0:
+                over += s
+        if top > 0.0:
+            violated[b] += 1
+            cost[b] += over
+            if top > worst[b]:
+                worst[b] = top
+    return any_left
+
+
+@njit(cache=True)
+def advance_track(lam, scale, done, time_scale, run, step, end) -> None:
+    """The reference's advance over one period for the robots ``run`` (B,) bool (Sec. 6.1): lambda += step f_AR,
+    ``step`` = dt lambda_dot_max (rad), at most ``end``; ``scale`` = f_AR (``time_scale`` (B,)); ``done`` where lambda
+    reached ``end``."""
+    for b in range(lam.shape[0]):
+        if run[b]:
+            x = lam[b] + step * time_scale[b]  # lambda_dot = f_AR lambda_dot_max
+            if x >= end:
+                x, done[b] = end, True
+            lam[b], scale[b] = x, time_scale[b]

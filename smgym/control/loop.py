@@ -18,6 +18,7 @@ import time
 import numpy as np
 
 from ..filters.base import ArmState
+from . import kernels
 
 #: a period counts as corrected when the filter's correction exceeds this (rad/s, 2-norm) or it slows the task's
 #: time scale below 1 - CORRECTED
@@ -72,6 +73,8 @@ class Loop:
         self.steps = np.zeros(B, dtype=np.int64)
         self.last_qdot = np.zeros((B, n))
         self._prev_corr = np.zeros((B, n))  # c_(k-1)
+        self._applied = np.zeros((B, n))
+        self._stats = Stats(B, constraints.size)
         self._all = np.ones(B, dtype=bool)
         self.q = self.qdot = self.kin = self.ev = self.J = None
 
@@ -109,64 +112,41 @@ class Loop:
     def run(self, qdot_cmd: np.ndarray, periods: int, max_steps: int, running: np.ndarray | None = None) -> Stats:
         """Up to ``periods`` control periods with the commands ``qdot_cmd`` (B, n) rad/s held, for the robots
         ``running`` (B,) bool (default all); a robot stops early when its task is done or ``max_steps`` periods have
-        run since its reset. Returns per robot what the periods did (``Stats``)."""
-        B, dt = self.B, self.dt
-        vmax, neg_vmax = self.v_max, self._neg_vmax
+        run since its reset. Returns per robot what the periods did (``Stats``, valid until the next run)."""
+        dt, vmax = self.dt, self.v_max
         filt, task, backend, limiter, faults = self.filter, self.task, self.backend, self.limiter, self.faults
         noisy = faults is not None and faults.sensing
-        stats = Stats(B, self.constraints.size)
-        tol2, slow = CORRECTED**2, 1.0 - CORRECTED
-        prev = self._prev_corr
+        st = self._stats
+        st.cost.fill(0.0), st.worst.fill(0.0), st.chatter.fill(0.0), st.peak.fill(-np.inf)
+        st.speed_clipped.fill(0), st.periods.fill(0), st.violated.fill(0), st.corrected.fill(0)
+        st.filter_ns = 0
+        prev, applied = self._prev_corr, self._applied
         run = (self._all if running is None else running) & ~task.done & (self.steps < max_steps)
         perf = time.perf_counter_ns
+        command, end = kernels.period_command, kernels.period_end
+        left = bool(run.any())
         for _ in range(periods):
-            if not run.any():
+            if not left:
                 break
-            everyone = bool(run.all())
-            stats.periods += run
-            st = self._sensed(run) if noisy else self.state()
+            state = self._sensed(run) if noisy else self.state()
             t0 = perf()
-            qdot, scale = filt(st, qdot_cmd)
-            stats.filter_ns += perf() - t0
-            if qdot is not qdot_cmd:  # the command itself is within v_max (the action is clipped to [-1, 1])
-                applied = np.maximum(np.minimum(qdot, vmax), neg_vmax)
-                stats.speed_clipped += run & (applied != qdot).any(axis=1)
-                qdot = applied
-                corr = applied - qdot_cmd  # the filter's correction c_k and its jump from c_(k-1)
-            else:
-                corr = np.zeros_like(prev)
-            jump = corr - prev
-            moved = (corr * corr).sum(axis=1) > tol2
-            if everyone:
-                stats.chatter += (jump * jump).sum(axis=1)
-                stats.corrected += moved | (scale < slow)
-                prev[:] = corr
-            else:
-                stats.chatter += run * (jump * jump).sum(axis=1)
-                stats.corrected += run & (moved | (scale < slow))
-                np.copyto(prev, corr, where=run[:, None])
+            qdot, scale = filt(state, qdot_cmd)
+            st.filter_ns += perf() - t0
+            # the joints' speed limit; the filter's correction, its jump from the last period's, and what it did
+            command(qdot, qdot_cmd, scale, vmax, run, qdot is not qdot_cmd, CORRECTED**2, 1.0 - CORRECTED, applied,
+                    prev, st.periods, st.speed_clipped, st.chatter, st.corrected)
+            qdot = applied
             if faults is not None:
                 qdot = faults.transmit(qdot, run)
             if limiter is not None:  # the velocity interface: at most a_max dt from the last applied velocity
-                qdot = limiter.apply(qdot, running=None if everyone else run)
-            backend.apply(qdot, None if everyone else run)
-            if everyone:
-                self.last_qdot = np.array(qdot, dtype=float)
-            else:
-                np.copyto(self.last_qdot, qdot, where=run[:, None])
-            task.advance(scale, dt, None if everyone else run)
+                qdot = limiter.apply(qdot, running=run)
+            backend.apply(qdot, run)
+            task.advance(scale, dt, run)
             self.steps += run
             self.refresh()
-            sigma = self.ev.sigma if everyone else np.where(run[:, None], self.ev.sigma, -np.inf)
-            np.maximum(stats.peak, sigma, out=stats.peak)
-            top = sigma.max(axis=1)
-            hit = top > 0.0
-            if hit.any():
-                stats.violated += hit
-                stats.cost += np.where(hit, violation(np.where(hit[:, None], sigma, 0.0)), 0.0)
-                np.maximum(stats.worst, top, out=stats.worst)
-            run = run & ~task.done & (self.steps < max_steps)
-        return stats
+            left = end(qdot, self.ev.sigma, run, task.done, self.steps, max_steps, self.last_qdot, st.peak,
+                       st.violated, st.cost, st.worst)
+        return st
 
 
 def violation(sigma: np.ndarray):

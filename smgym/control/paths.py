@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from .._checks import finite_array, positive
+from ..jit import njit
 
 
 class Path:
@@ -27,6 +28,36 @@ class Path:
         raise NotImplementedError
 
 
+def _evaluate(kernel, lam, m: int, point: np.ndarray, a: float, b: float) -> tuple[np.ndarray, np.ndarray]:
+    """p_ref and dv/dlambda (m,) at ``lam``, or (B, m) at B values: the compiled ``kernel`` of a path (its point
+    parameter (m,) and two numbers)."""
+    lams = np.asarray(lam, dtype=float)
+    flat = lams.reshape(-1)
+    p, dp = np.empty((flat.shape[0], m)), np.empty((flat.shape[0], m))
+    kernel(flat, point, a, b, p, dp)
+    shape = lams.shape + (m,)
+    return p.reshape(shape), dp.reshape(shape)
+
+
+@njit(cache=True)
+def _figure_eight(lam, center, R, _, p, dp) -> None:
+    """eq. (59) and its derivative at each lam (B,) into p, dp (B, 2)."""
+    for k in range(lam.shape[0]):
+        s, c = math.sin(lam[k]), math.cos(lam[k])
+        s2, c2 = math.sin(2.0 * lam[k]), math.cos(2.0 * lam[k])
+        p[k, 0], p[k, 1] = center[0] + R * s, center[1] + 0.5 * R * s2
+        dp[k, 0], dp[k, 1] = R * c, R * c2
+
+
+@njit(cache=True)
+def _helix(lam, origin, r, descent, p, dp) -> None:
+    """eq. (64) and its derivative at each lam (B,) into p, dp (B, 3)."""
+    for k in range(lam.shape[0]):
+        s, c = math.sin(lam[k]), math.cos(lam[k])
+        p[k, 0], p[k, 1], p[k, 2] = origin[0] + r * (c - s * s - 1.0), origin[1] + r * s, origin[2] - descent * lam[k]
+        dp[k, 0], dp[k, 1], dp[k, 2] = r * (-s - 2.0 * s * c), r * c, -descent
+
+
 class FigureEight(Path):
     """eq. (59): x = x_c + R sin(lambda), y = y_c + (R/2) sin(2 lambda), lambda in [0, 2 pi].
 
@@ -43,12 +74,7 @@ class FigureEight(Path):
         self.lambda_end = positive("lambda_end", lambda_end)
 
     def __call__(self, lam) -> tuple[np.ndarray, np.ndarray]:
-        R = self.radius
-        s, c = np.sin(lam), np.cos(lam)
-        s2, c2 = np.sin(2 * lam), np.cos(2 * lam)
-        p = np.stack([self.center[0] + R * s, self.center[1] + 0.5 * R * s2], axis=-1)
-        dp = np.stack([R * c, R * c2], axis=-1)
-        return p, dp
+        return _evaluate(_figure_eight, lam, 2, self.center, self.radius, 0.0)
 
 
 class ModifiedHelix(Path):
@@ -68,12 +94,7 @@ class ModifiedHelix(Path):
         self.lambda_end = positive("lambda_end", lambda_end)
 
     def __call__(self, lam) -> tuple[np.ndarray, np.ndarray]:
-        r = self.radius
-        s, c = np.sin(lam), np.cos(lam)
-        x0, y0, z0 = self.origin
-        p = np.stack([x0 + r * (c - s * s - 1.0), y0 + r * s, z0 - self.descent * lam], axis=-1)
-        dp = np.stack([r * (-s - 2.0 * s * c), r * c, np.full(np.shape(lam), -self.descent)], axis=-1)
-        return p, dp
+        return _evaluate(_helix, lam, 3, self.origin, self.radius, self.descent)
 
 
 class TiltedFigureEight(Path):

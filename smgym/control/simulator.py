@@ -52,6 +52,7 @@ class KinematicBackend:
         self._hi = np.full(self.n, np.inf) if upper is None else np.asarray(upper, dtype=float)
         self._free = np.full(self.n, np.inf)  # no speed limit here: the loop has applied it
         self._all = np.ones(self.B, dtype=np.bool_)
+        self._clipped, self._hits = np.empty(self.B, dtype=np.bool_), np.empty(self.B, dtype=np.int64)
 
     def reset(self, q: np.ndarray, qdot: np.ndarray | None = None, mask: np.ndarray | None = None) -> None:
         """The robots ``mask`` (B,) bool (default all) to q (B, n) rad and qdot (B, n) rad/s (default 0)."""
@@ -70,11 +71,13 @@ class KinematicBackend:
         """One period with the velocities qdot (B, n) rad/s for the robots ``running`` (B,) bool (default all; the
         others stay as they are)."""
         run = self._all if running is None else running
-        q, moved, _, hits = euler(self.q, np.asarray(qdot, dtype=float), self.dt, self._lo, self._hi, self._free, run)
-        if running is not None:  # (a robot not running keeps its velocity)
-            np.copyto(moved, self.qdot, where=~run[:, None])
+        qdot = np.asarray(qdot, dtype=float)
+        B, n = self.q.shape
+        q, moved = np.empty((B, n)), self.qdot.copy()  # (a robot not running keeps its velocity)
+        kernels.joint_step(self.q, qdot, self._free, self.dt, self._lo, self._hi, run, q, moved, self._clipped,
+                           self._hits)  # Euler, with the hard stops
         self.q, self.qdot = q, moved
-        self.clamped += hits
+        self.clamped += self._hits
 
     def close(self) -> None:
         pass

@@ -11,6 +11,8 @@ import math
 
 import numpy as np
 
+from . import kernels
+
 
 class TrackTask:
     """Follow p_ref = v(lambda) (eq. 3); each robot's lambda advances at f_AR lambda_dot_max (Sec. 6.1).
@@ -33,6 +35,7 @@ class TrackTask:
         self.m = self.path.m
         self.B = int(robots)
         self.lam, self.scale, self.done = np.zeros(self.B), np.ones(self.B), np.zeros(self.B, dtype=bool)
+        self._all = np.ones(self.B, dtype=bool)
 
     def reset(self, mask: np.ndarray | None = None, rngs=None) -> None:
         """Robots ``mask`` (B,) bool (default all) back to lambda = 0 (``rngs``, their generators, are not needed)."""
@@ -41,14 +44,9 @@ class TrackTask:
 
     def advance(self, time_scale: np.ndarray, dt: float, running: np.ndarray | None = None) -> None:
         """One period dt (s) at the time-scales (B,) for the robots ``running`` (B,) bool (default all)."""
-        lam = self.controller.advance(self.lam, time_scale, dt)  # lambda_dot = f_AR lambda_dot_max
-        if running is None:
-            self.scale = np.asarray(time_scale, dtype=float).copy()
-        else:
-            lam = np.where(running, lam, self.lam)
-            self.scale = np.where(running, time_scale, self.scale)
-        self.done |= lam >= self.lambda_end
-        self.lam = np.minimum(lam, self.lambda_end)
+        run = self._all if running is None else running
+        kernels.advance_track(self.lam, self.scale, self.done, np.asarray(time_scale, dtype=float), run,
+                              dt * self.lambda_dot, self.lambda_end)
 
     def reference(self) -> tuple[np.ndarray, np.ndarray]:
         """p_ref (B, m) and dv/dlambda (B, m) at each robot's lambda."""
@@ -126,8 +124,7 @@ class ReachTask:
             self.goal[b], self.goal_q[b] = self.draw(rngs[b])
 
     def advance(self, time_scale: np.ndarray, dt: float, running: np.ndarray | None = None) -> None:
-        self.scale = np.asarray(time_scale, dtype=float).copy() if running is None else \
-            np.where(running, time_scale, self.scale)
+        np.copyto(self.scale, time_scale, where=True if running is None else running)
 
     def target(self) -> tuple[np.ndarray, np.ndarray]:
         return self.goal, self._zero

@@ -250,16 +250,16 @@ class Arms:
         lim, faults = self.limiter, self.faults
         limited0 = None if lim is None else lim.limited.copy()
         dropped0 = None if faults is None else faults.dropped.copy()
-        st = self.loop.run(qdot_cmd, self.frame_skip, self.max_steps, running)
-        self.periods = st.periods
+        st = self.loop.run(qdot_cmd, self.frame_skip, self.max_steps, running)  # (its arrays: valid until the next)
+        self.periods = st.periods.copy()
         error = self.tracking_error()
         success = (error <= self.scenario.env.success_tolerance) if self.kind == "reach" else np.zeros(self.B, bool)
         terminated = self.task.done | success
         truncated = (self.loop.steps >= self.max_steps) & ~terminated
         ints = np.zeros(self.B, dtype=np.int64)
-        info = self.info(cost=st.cost / np.maximum(st.periods, 1), worst=st.worst, peak=st.peak, clipped=clipped,
-                         speed_clipped=st.speed_clipped, violated=st.violated, corrected=st.corrected,
-                         chatter=st.chatter, periods=st.periods, filter_ns=st.filter_ns,
+        info = self.info(cost=st.cost / np.maximum(st.periods, 1), worst=st.worst.copy(), peak=st.peak.copy(),
+                         clipped=clipped, speed_clipped=st.speed_clipped.copy(), violated=st.violated.copy(),
+                         corrected=st.corrected.copy(), chatter=st.chatter, periods=st.periods, filter_ns=st.filter_ns,
                          rate_limited=ints if lim is None else lim.limited - limited0,
                          dropped=ints if faults is None else faults.dropped - dropped0, error=error)
         if self.kind == "reach":

@@ -39,7 +39,7 @@ def track(env, settle: float = 0.5) -> Rollout:
     while True:
         kin = env.kinematics
         p_ref, dv = (x[0] for x in env.task.reference())
-        qdot_cmd = sc.resolver(point.jacobian(kin)).pinv @ sc.controller.command(point.position(kin), p_ref, dv)
+        qdot_cmd = sc.resolver.pinv(point.jacobian(kin)) @ sc.controller.command(point.position(kin), p_ref, dv)
         _, _, terminated, truncated, info = env.step(qdot_cmd / env.v_max)
         clipped += info["action_clipped"]
         top = np.maximum(top, env.evaluation.sigma)

@@ -63,12 +63,12 @@ class BatchSlidingMode(BatchFilter):
                                           resolver=sc.resolver if mode == "task" else None, limiter=limiter,
                                           brake_share=brake_share)
         self.chattering_bound = self.supervisor.chattering_bound
+        self.interventions, self.stops = self.supervisor.interventions, self.supervisor.stops  # (the kernel counts)
         self.names = sc.constraints.names
         self._J = mode == "task" or limiter is not None  # the task Jacobians: B, or the progress of a limited output
 
     def reset(self, mask: np.ndarray | None = None) -> None:
-        super().reset(mask)
-        self.supervisor.reset(mask)
+        self.supervisor.reset(mask)  # (its counts too)
 
     def check_start(self, state: ArmState, mask: np.ndarray | None = None) -> None:
         """Refuse an initial state outside the constraints unless the supervisor may drive it in
@@ -80,14 +80,9 @@ class BatchSlidingMode(BatchFilter):
         if sup.limiter is not None:
             sup.limiter.measured(state.qdot)
         qdot = sup.step(state.sigma, state.grad, state.dsdt, state.J if self._J else None, qdot_cmd)
-        # with limits the reference waits for the arm: the time-scale the output really moves the task at (an output
-        # within reach is f_AR q_dot_cmd + B b_SM, whose progress is f_AR, as without limits)
-        scale = sup.time_scale if sup.limiter is None else sup.progress
-        self.stops += sup.stop > 0
-        # an intervention changes the applied velocity or the time scale; without B b_SM and with f_AR = 1 and no
-        # block the output is 1 * q_dot_cmd, the command itself
-        self.interventions += (scale != 1.0) | (sup.corrected & (qdot != qdot_cmd).any(axis=1))
-        return qdot, scale.copy()
+        # the time scale: f_AR (0 while stopped); with limits, how far the output really moves the task (the
+        # reference waits for the arm; an output within reach is f_AR q_dot_cmd + B b_SM, whose progress is f_AR)
+        return qdot, sup.progress
 
     def diagnostics(self) -> dict:
         sup = self.supervisor

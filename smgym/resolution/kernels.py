@@ -8,6 +8,8 @@ import numpy as np
 
 from ..jit import njit
 
+COND = 1e-8  # (s_min / s_max)^2 below which the SVD decides the rank (at least the resolver's rcond^2)
+
 
 @njit(cache=True, inline="always")
 def _normal_inverse(J, b, cond, W) -> bool:
@@ -82,3 +84,22 @@ def projectors(J, cond, out, ok, work) -> None:
 def workspace(B: int, n: int) -> np.ndarray:
     """The scratch ``projectors`` needs for B robots of n joints."""
     return np.empty((B, 9, max(3, n)))
+
+
+@njit(cache=True)
+def pseudo_inverses(J, cond, out, ok, W) -> None:
+    """J^+ = J^T (J J^T)^-1 (eq. 6 for a full-row-rank J) (n, m) of B task Jacobians J (B, m, n), m <= 3, into ``out``
+    (B, n, m); ``ok`` (B,) False where J is ill-conditioned (the caller takes the resolver's SVD there). ``W``
+    (``workspace``) scratch."""
+    B, m, n = J.shape
+    for b in range(B):
+        if m > 3 or not _normal_inverse(J, b, cond, W):
+            ok[b] = False
+            continue
+        for r in range(n):
+            for c in range(m):
+                s = 0.0
+                for k in range(m):
+                    s += J[b, k, r] * W[b, 3 + k, c]
+                out[b, r, c] = s
+        ok[b] = True

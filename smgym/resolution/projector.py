@@ -12,9 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from . import kernels
+from .kernels import COND
 from .svd import Resolver
-
-COND = 1e-8  # (s_min / s_max)^2 below which the SVD decides the rank (at least the resolver's rcond^2)
 
 
 class NullSpace:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._checks import finite_array, nonnegative, positive
+from . import kernels
 
 
 class Resolution:
@@ -62,6 +63,21 @@ class Resolver:
             except np.linalg.LinAlgError:
                 raise ValueError("Wq must be invertible") from None
         self._eye = np.eye(self.n)
+        self._plain = self.Wp is None and self.Wq_inv is None and self.damping == 0.0
+        self._cond = max(kernels.COND, self.rcond**2)
+        self._pinv, self._ok, self._work = np.empty((1, self.n, 3)), np.ones(1, dtype=np.bool_), kernels.workspace(1, n)
+
+    def pinv(self, J: np.ndarray) -> np.ndarray:
+        """J^+ (n, m) of ``J`` (m, n), the ``pinv`` of ``self(J)``: for a plain resolver (no weights, no damping) and a
+        well-conditioned J of m <= 3 rows from the normal equations, J^T (J J^T)^-1 (compiled,
+        ``smgym.resolution.kernels``; the same matrix to round-off), else from the SVD."""
+        if self._plain and J.ndim == 2 and J.shape[0] <= 3 and J.shape[1] == self.n:
+            m = J.shape[0]
+            out = self._pinv[:, :, :m]
+            kernels.pseudo_inverses(np.ascontiguousarray(J, dtype=float)[None], self._cond, out, self._ok, self._work)
+            if self._ok[0]:
+                return out[0].copy()
+        return self(J).pinv
 
     def __call__(self, J: np.ndarray) -> Resolution:
         """Resolve the task Jacobian ``J`` (m, n)."""

@@ -122,7 +122,9 @@ class BatchSupervisor:
     ``b_sm``, ``b_y``, ``u`` (B, n) rad/s, ``f_ar`` (B,), ``f_used`` (B,) (the f_AR this sample used), ``phi`` and
     ``sigma_dot`` (B, N) of eq. (39) with the commanded q_dot, ``sv_min`` and ``u_lower`` (B,) (inf and 0 with no row
     active; NaN when not estimated, ``report_bound`` off), ``fallback`` (B,) (eq. 25 fell back to eq. 35),
-    ``law_fallbacks`` and ``yield_fallbacks`` (B,) since the reset, ``engaged`` (B,) (a variant's rules ran),
+    ``law_fallbacks`` and ``yield_fallbacks`` (B,) since the reset, ``stops`` and ``interventions`` (B,) the samples
+    since the reset that stopped the command and that changed the applied velocity (``progress``'s time scale with a
+    limiter) or the time scale, ``engaged`` (B,) (a variant's rules ran),
     ``reaching`` (B,), ``limiter_scale`` (B,) (how far the joints' limits let the command through, 1 without).
     ``chattering_bound`` (N,): eq. (51).
     """
@@ -188,6 +190,7 @@ class BatchSupervisor:
                                                                       fs[:, k.U_LOWER], fs[:, k.LIM_S])
         self.stop, self.law_fallbacks, self.yield_fallbacks = cs[:, k.STOP], cs[:, k.LAW_FALLBACKS], \
             cs[:, k.YIELD_FALLBACKS]
+        self.stops, self.interventions = cs[:, k.STOPS_SINCE], cs[:, k.INTERVENTIONS]
         self.b_sm, self.b_y, self.u = vs[:, k.B_SM], vs[:, k.B_Y], vs[:, k.U]
         self.phi, self.sigma_dot = rs[:, k.PHI], rs[:, k.SDOT]
         self.active, self.unsupervised, self.yielding = ms[:, k.ACTIVE], ms[:, k.UNSUP], ms[:, k.YIELDS]

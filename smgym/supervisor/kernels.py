@@ -39,8 +39,8 @@ F_AR, PEAK, PEAK_Y, SCALE, PROGRESS, SV_MIN, U_LOWER, LIM_S, F_USED = range(9)
 NF = 9
 # cs (B, NC): per-robot integers
 COUNT, REACHING, FIRST, STOP, CORRECTED, FALLBACK, PROJ, PENDING, H, HY, OVER, ENGAGED, WAS_ACTIVE, QP_FAILED, \
-    LAW_FALLBACKS, YIELD_FALLBACKS, HAVE_BB, HAVE_YB, READY = range(19)
-NC = 19
+    LAW_FALLBACKS, YIELD_FALLBACKS, HAVE_BB, HAVE_YB, READY, STOPS_SINCE, INTERVENTIONS = range(21)
+NC = 21
 # vs (B, NV, n): joint vectors (rad/s)
 B_SM, B_Y, BB, U, U_Y, D, D_Y = range(7)
 NV = 7
@@ -599,6 +599,18 @@ def _finish(b, sigma, grad, dsdt, J, qdot_cmd, qdot, fs, cs, vs, rs, ms, gb, row
     if flags[LIMITED] and J.shape[0] > 0 and (fs[b, LIM_S] < 1.0 or stop > 0 or hy > 0):
         scale = task_progress(J, b, qdot, qdot_cmd, scale)  # the joints' limits slowed the output: the reference waits
     fs[b, PROGRESS] = scale
+    # the filter's counts since the reset: samples that stopped the command, and that changed the applied velocity or
+    # the time scale (without B b_SM and with f_AR = 1 and no block the output is 1 * q_dot_cmd, the command itself)
+    if stop > 0:
+        cs[b, STOPS_SINCE] += 1
+    changed = scale != 1.0
+    if not changed and (cs[b, HAVE_BB] or cs[b, HAVE_YB]):
+        for j in range(n):
+            if qdot[b, j] != qdot_cmd[b, j]:
+                changed = True
+                break
+    if changed:
+        cs[b, INTERVENTIONS] += 1
 
 
 # what ``step`` returns: bits set when some robot ...
