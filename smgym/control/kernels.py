@@ -211,3 +211,53 @@ def advance_track(lam, scale, done, time_scale, run, step, end) -> None:
             if x >= end:
                 x, done[b] = end, True
             lam[b], scale[b] = x, time_scale[b]
+
+
+@njit(cache=True)
+def sense(q, qdot, run, normal, nxt, joint_noise, velocity_noise, q_out, qdot_out) -> None:
+    """Encoder noise for the robots ``run`` (B,) bool: q_out = q + joint_noise_b z, qdot_out = qdot +
+    velocity_noise_b z', z and z' the robot's next standard normals, normal[b, nxt[b]] (2n,) (then nxt[b] += 1); the
+    other robots' rows are copied. q, qdot (B, n) rad and rad/s; the noise sizes (B,)."""
+    B, n = q.shape
+    for b in range(B):
+        if not run[b]:
+            for j in range(n):
+                q_out[b, j], qdot_out[b, j] = q[b, j], qdot[b, j]
+            continue
+        k = nxt[b]
+        for j in range(n):
+            q_out[b, j] = q[b, j] + joint_noise[b] * normal[b, k, j]
+            qdot_out[b, j] = qdot[b, j] + velocity_noise[b] * normal[b, k, n + j]
+        nxt[b] = k + 1
+
+
+@njit(cache=True)
+def transmit(qdot, run, uniform, nxt, dropout, held, queue, sent, delay, dropped, out) -> None:
+    """What the motors of the robots ``run`` (B,) bool receive this period (into ``out`` (B, n) rad/s): the filter's
+    ``qdot`` (B, n), unless lost (the robot's next uniform, uniform[b, nxt[b]], below its ``dropout`` (B,): then
+    ``dropped`` += 1 and the ``held`` (B, n) last one stays), through a ring ``queue`` (B, D + 1, n) of the last outputs
+    that gives the one ``delay`` (B,) periods old (0 before the first arrives); ``sent`` (B,) counts the outputs. A
+    robot not running gets its held command and keeps its queue."""
+    B, n = qdot.shape
+    size = queue.shape[1]
+    for b in range(B):
+        if not run[b]:
+            for j in range(n):
+                out[b, j] = held[b, j]
+            continue
+        lost = False
+        if dropout[b] > 0.0:
+            lost = uniform[b, nxt[b]] < dropout[b]
+            nxt[b] += 1
+        if lost:
+            dropped[b] += 1
+        else:
+            for j in range(n):
+                held[b, j] = qdot[b, j]
+        w = sent[b] % size
+        r = (sent[b] - delay[b]) % size
+        for j in range(n):
+            queue[b, w, j] = held[b, j]
+        for j in range(n):
+            out[b, j] = queue[b, r, j]
+        sent[b] += 1

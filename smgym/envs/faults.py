@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..control import kernels
+
 FAULT_KWARGS = ("action_delay", "joint_noise", "velocity_noise", "command_dropout")
 BLOCK = 256  # periods of noise and dropout draws a robot takes from its generator at a time
 
@@ -89,14 +91,13 @@ class Faults:
         self.max_delay = spec.action_delay if max_delay is None else max(int(max_delay), spec.action_delay)
         self.dropped = np.zeros(B, dtype=np.int64)
         self._rngs: list = [None] * B
-        self._normal = np.zeros((B, BLOCK, 2 * self.n))  # standard normals: q noise, then q_dot noise
+        self._normal = np.zeros((B, BLOCK, 2 * self.n), dtype=np.float32)  # standard normals: q noise, q_dot noise
         self._uniform = np.zeros((B, BLOCK))
         self._next = np.full(B, BLOCK, dtype=np.int64)  # next unused normals per robot (BLOCK: draw a new block)
         self._next_u = np.full(B, BLOCK, dtype=np.int64)  # the same for the uniforms
         self._held = np.zeros((B, self.n))
         self._queue = np.zeros((B, self.max_delay + 1, self.n))  # a ring of the last max_delay + 1 outputs
         self._sent = np.zeros(B, dtype=np.int64)  # outputs sent since the reset
-        self._rows = np.arange(B)
 
     @property
     def sensing(self) -> bool:
@@ -126,47 +127,32 @@ class Faults:
         self._sent[m] = 0
         self.dropped[m] = 0
 
-    def _normals(self, running: np.ndarray) -> np.ndarray:
-        """This period's standard normals (B, 2n) of the running robots (q noise, then q_dot noise); a robot draws a
-        new block from its generator when its last one is used up."""
-        for b in np.flatnonzero(running & (self._next >= BLOCK)):
-            self._normal[b] = self._rngs[b].standard_normal((BLOCK, 2 * self.n))
-            self._next[b] = 0
-        z = self._normal[self._rows, np.minimum(self._next, BLOCK - 1)]
-        self._next += running
-        return z
-
-    def _uniforms(self, running: np.ndarray) -> np.ndarray:
-        """This period's uniforms (B,) of the running robots, for the dropout (blocks as ``_normals``)."""
-        for b in np.flatnonzero(running & (self._next_u >= BLOCK)):
-            self._uniform[b] = self._rngs[b].random(BLOCK)
-            self._next_u[b] = 0
-        u = self._uniform[self._rows, np.minimum(self._next_u, BLOCK - 1)]
-        self._next_u += running
-        return u
+    def _refill(self, running: np.ndarray, normals: bool) -> None:
+        """The running robots whose block of draws is used up draw a new one from their generators: BLOCK periods of
+        standard normals (q noise, then q_dot noise; ``normals``; single precision: noise needs no more, and they draw
+        twice as fast) or of uniforms (dropout)."""
+        used = self._next if normals else self._next_u
+        for b in np.flatnonzero(running & (used >= BLOCK)):
+            if normals:
+                self._normal[b] = self._rngs[b].standard_normal((BLOCK, 2 * self.n), dtype=np.float32)
+            else:
+                self._uniform[b] = self._rngs[b].random(BLOCK)
+            used[b] = 0
 
     def sense(self, q: np.ndarray, qdot: np.ndarray, running: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """What the encoders report for the true q (B, n) rad and q_dot (B, n) rad/s of the robots ``running`` (B,)
-        bool: new arrays."""
-        z = self._normals(running)
-        n = self.n
-        return q + self.joint_noise[:, None] * z[:, :n], qdot + self.velocity_noise[:, None] * z[:, n:]
+        bool: new arrays (compiled, ``smgym.control.kernels.sense``)."""
+        self._refill(running, normals=True)
+        qs, qds = np.empty_like(q), np.empty_like(qdot)
+        kernels.sense(q, qdot, running, self._normal, self._next, self.joint_noise, self.velocity_noise, qs, qds)
+        return qs, qds
 
     def transmit(self, qdot: np.ndarray, running: np.ndarray) -> np.ndarray:
         """The velocities (B, n) rad/s the motors receive this period when the filter sends ``qdot`` (B, n) (the
-        robots not ``running`` keep their queues)."""
-        take = running
+        robots not ``running`` keep their queues; compiled, ``smgym.control.kernels.transmit``)."""
         if (self.dropout > 0.0).any():
-            lost = running & (self._uniforms(running) < self.dropout)
-            self.dropped += lost
-            take = running & ~lost
-        np.copyto(self._held, qdot, where=take[:, None])
-        if self.max_delay == 0:
-            return self._held.copy()
-        rows, slot = self._rows, self._sent % (self.max_delay + 1)
-        latest = self._queue[rows, slot]
-        latest[running] = self._held[running]
-        self._queue[rows, slot] = latest
-        out = self._queue[rows, (self._sent - self.delay) % (self.max_delay + 1)]
-        self._sent += running
+            self._refill(running, normals=False)
+        out = np.empty((self.B, self.n))
+        kernels.transmit(np.asarray(qdot, dtype=float), running, self._uniform, self._next_u, self.dropout,
+                         self._held, self._queue, self._sent, self.delay, self.dropped, out)
         return out
