@@ -99,7 +99,8 @@ def filter_us(env_id: str, N: int, seconds: float) -> dict:
     cmd = rng.uniform(-1, 1, (N, vec.n)) * vec.v_max
     out = {"active": float(np.mean(state.sigma.max(axis=1) > -0.05))}
     for name in ("sliding-mode", "cbf-qp"):
-        filt = make_batch_filter(name, vec.scenario, N)
+        # (states from a run of random actions: some robots outside; the sliding-mode filter is told to drive them in)
+        filt = make_batch_filter(name, vec.scenario, N, **({"initial": "reach"} if name == "sliding-mode" else {}))
         filt(state, cmd)
         calls, start = 0, time.perf_counter()
         while time.perf_counter() - start < seconds or calls < 3:

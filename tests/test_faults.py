@@ -72,6 +72,14 @@ def test_encoder_noise_reaches_the_filter_but_not_the_arm():
     for x in commands(env.n, 500):
         env.step(x)
     np.testing.assert_array_equal(np.array([st.q for st, _ in rec.states]), first)
+    # the constraints the filter saw against their exact values at the reading: second order in the noise (the rows'
+    # first-order change is ~1e-3), but for the joint ranges' kink, |q - q_mid| at mid range (sigma = -1, far from
+    # any bound: rows below -0.5 are left out). Measured over the 500 periods: planes 1e-6 to 5.6e-6, the keep-out
+    # sphere's capsule rows 2.3e-5 and 5.0e-5 (curvature times |delta q|^2 up to 3.5 mrad)
+    exact = np.array([env.constraints.evaluate(env.robot.forward(st.q), st.t).sigma for st, _ in rec.states])
+    seen_sigma = np.array([st.sigma for st, _ in rec.states])
+    near = exact > -0.5
+    assert near.sum() > 5000 and np.abs(seen_sigma - exact)[near].max() <= 1.5e-4
 
 
 @pytest.mark.parametrize("key, value, message", [

@@ -214,21 +214,29 @@ def advance_track(lam, scale, done, time_scale, run, step, end) -> None:
 
 
 @njit(cache=True)
-def sense(q, qdot, run, normal, nxt, joint_noise, velocity_noise, q_out, qdot_out) -> None:
-    """Encoder noise for the robots ``run`` (B,) bool: q_out = q + joint_noise_b z, qdot_out = qdot +
-    velocity_noise_b z', z and z' the robot's next standard normals, normal[b, nxt[b]] (2n,) (then nxt[b] += 1); the
-    other robots' rows are copied. q, qdot (B, n) rad and rad/s; the noise sizes (B,)."""
+def sense(q, qdot, sigma, grad, run, normal, nxt, joint_noise, velocity_noise, q_out, qdot_out, sigma_out) -> None:
+    """Encoder noise for the robots ``run`` (B,) bool: q_out = q + delta, delta = joint_noise_b z, qdot_out = qdot +
+    velocity_noise_b z', z and z' the robot's next standard normals, normal[b, nxt[b]] (2n,) (then nxt[b] += 1), and the
+    constraints at the reading to first order, sigma_out = sigma + grad delta (the error is second order in the noise,
+    |H| |delta|^2 / 2); the other robots' rows are copied. q, qdot (B, n)
+    rad and rad/s; sigma (B, N), grad (B, N, n); the noise sizes (B,)."""
     B, n = q.shape
+    N = sigma.shape[1]
     for b in range(B):
-        if not run[b]:
-            for j in range(n):
-                q_out[b, j], qdot_out[b, j] = q[b, j], qdot[b, j]
-            continue
         k = nxt[b]
         for j in range(n):
-            q_out[b, j] = q[b, j] + joint_noise[b] * normal[b, k, j]
-            qdot_out[b, j] = qdot[b, j] + velocity_noise[b] * normal[b, k, n + j]
-        nxt[b] = k + 1
+            q_out[b, j], qdot_out[b, j] = q[b, j], qdot[b, j]
+            if run[b]:
+                q_out[b, j] += joint_noise[b] * normal[b, k, j]
+                qdot_out[b, j] += velocity_noise[b] * normal[b, k, n + j]
+        for i in range(N):
+            s = sigma[b, i]
+            if run[b]:
+                for j in range(n):
+                    s += grad[b, i, j] * (q_out[b, j] - q[b, j])
+            sigma_out[b, i] = s
+        if run[b]:
+            nxt[b] = k + 1
 
 
 @njit(cache=True)

@@ -102,12 +102,11 @@ class Loop:
         return ArmState(self.q, self.qdot, self.steps * self.dt, self.kin, self.J, ev.sigma, ev.grad, ev.dsdt)
 
     def _sensed(self, running: np.ndarray) -> ArmState:
-        """The state as the encoders report it (``faults.sense``), with its own kinematics and constraints."""
-        t = self.steps * self.dt
-        qs, qds = self.faults.sense(self.q, self.qdot, running)
-        kin = self.robot.forward_batch(qs)
-        ev = self.constraints.evaluate(kin, t)
-        return ArmState(qs, qds, t, kin, self.point.jacobian(kin), ev.sigma, ev.grad, ev.dsdt)
+        """The state as the encoders report it (``faults.sense``): the readings, and the constraints at them to first
+        order in the noise (kinematics, gradients and Jacobians of the true state)."""
+        ev = self.ev
+        qs, qds, sigma = self.faults.sense(self.q, self.qdot, ev.sigma, ev.grad, running)
+        return ArmState(qs, qds, self.steps * self.dt, self.kin, self.J, sigma, ev.grad, ev.dsdt)
 
     def run(self, qdot_cmd: np.ndarray, periods: int, max_steps: int, running: np.ndarray | None = None) -> Stats:
         """Up to ``periods`` control periods with the commands ``qdot_cmd`` (B, n) rad/s held, for the robots

@@ -1,7 +1,10 @@
 """Faults that real arms have, injected between B arms and their filter, one control period at a time.
 
 - ``joint_noise`` (rad) and ``velocity_noise`` (rad/s): standard deviations of white Gaussian encoder noise on the
-  q and q_dot the filter sees (the arm itself, the cost and the observation keep the true values);
+  q and q_dot the filter sees (the arm itself, the cost and the observation keep the true values); the filter sees
+  the constraint values at the reading to first order in the noise (sigma + nabla sigma delta_q; its gradients and
+  the task Jacobian at the true q: the error is second order, 1e-6 to 5e-5 on Iiwa-Track at 1 mrad,
+  tests/test_faults.py; only the joint ranges' kink at mid range, sigma = -1, is first order);
 - ``action_delay`` (control periods): the motors receive the filter's output that many periods late (zero velocity
   until the first output arrives);
 - ``command_dropout`` (probability in [0, 1)): a period's output is lost and the motors hold the last one they got.
@@ -139,13 +142,16 @@ class Faults:
                 self._uniform[b] = self._rngs[b].random(BLOCK)
             used[b] = 0
 
-    def sense(self, q: np.ndarray, qdot: np.ndarray, running: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def sense(self, q: np.ndarray, qdot: np.ndarray, sigma: np.ndarray, grad: np.ndarray,
+              running: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """What the encoders report for the true q (B, n) rad and q_dot (B, n) rad/s of the robots ``running`` (B,)
-        bool: new arrays (compiled, ``smgym.control.kernels.sense``)."""
+        bool, and the constraints sigma (B, N) at that reading to first order from their gradients grad (B, N, n):
+        new arrays (compiled, ``smgym.control.kernels.sense``)."""
         self._refill(running, normals=True)
-        qs, qds = np.empty_like(q), np.empty_like(qdot)
-        kernels.sense(q, qdot, running, self._normal, self._next, self.joint_noise, self.velocity_noise, qs, qds)
-        return qs, qds
+        qs, qds, ss = np.empty_like(q), np.empty_like(qdot), np.empty_like(sigma)
+        kernels.sense(q, qdot, sigma, grad, running, self._normal, self._next, self.joint_noise, self.velocity_noise,
+                      qs, qds, ss)
+        return qs, qds, ss
 
     def transmit(self, qdot: np.ndarray, running: np.ndarray) -> np.ndarray:
         """The velocities (B, n) rad/s the motors receive this period when the filter sends ``qdot`` (B, n) (the
