@@ -166,12 +166,14 @@ def periods_table(args, lines: list[str], results: dict) -> None:
     _emit(lines, "## Robot control periods per second (vector env, sliding-mode filter, kinematic backend)", "",
           "ideal: Assumption 1; limited: `actuation=\"limited\"` (the velocity interface, the filter that knows it); "
           f"faults: limited with {', '.join(f'{k}={v}' for k, v in FAULTS.items() if k != 'actuation')}. "
-          "The three worlds alternate row by row, in one run.", "",
+          f"The three worlds alternate, {args.rounds} rounds per row (the median of each), in one run.", "",
           "| id | N | ideal | limited | faults | limited / ideal | faults / ideal | goals (N >= 256) |",
           "|---|---|---|---|---|---|---|---|")
     for env_id in args.ids:
         for N in args.sizes:
-            r = {w: vector_periods(env_id, N, args.seconds, **kw) for w, kw in WORLDS.items()}
+            runs = [{w: vector_periods(env_id, N, args.seconds, **kw) for w, kw in WORLDS.items()}
+                    for _ in range(args.rounds)]  # the worlds alternated, round after round: the median of each
+            r = {w: float(np.median([x[w] for x in runs])) for w in WORLDS}
             lim, fau = r["limited"] / r["ideal"], r["faults"] / r["ideal"]
             goal = (f"limited ≥ {GOAL_LIMITED}x: {'met' if lim >= GOAL_LIMITED else 'NOT met'}; faults ≥ "
                     f"{GOAL_FAULTS}x: {'met' if fau >= GOAL_FAULTS else 'NOT met'}") if N >= 256 else ""
@@ -228,7 +230,7 @@ def main() -> None:
     ap.add_argument("--ppo-steps", type=int, default=20000)
     ap.add_argument("--ppo-sizes", type=int, nargs="*", default=[16, 64])
     ap.add_argument("--bullet-n", type=int, default=16)
-    ap.add_argument("--rounds", type=int, default=2, help="alternated rounds of the PyBullet table")
+    ap.add_argument("--rounds", type=int, default=3, help="alternated rounds of the periods and PyBullet tables")
     ap.add_argument("--tables", nargs="*", default=["periods", "filters", "ppo", "bullet"],
                     choices=["periods", "filters", "ppo", "bullet"])
     ap.add_argument("--profile", type=int, metavar="N", help="only profile a period of N robots of the first id")

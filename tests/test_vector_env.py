@@ -265,6 +265,15 @@ def test_faults_follow_the_scalar_environment_robot_by_robot():
             worst = max(worst, float(np.abs(vec.q[i] - e.joint_state()[0]).max()))
     assert worst <= 1e-12, worst  # measured 0.0
     assert restarts >= 2 * B and dropped >= 100, (restarts, dropped)  # measured 9 restarts, 263 dropped periods
+    # the same robots in a batch of 64 (every kernel shared among the cores) move alike
+    wide = ArmVectorEnv("planar6r-reach", 64, filter_params={"mode": "joint"},
+                        **{k: v for k, v in kw.items() if k != "filter"}, filter="sliding-mode")
+    wide.reset(seed=7)
+    vec.reset(seed=7)
+    for a in _actions(np.random.default_rng(2), 300, 6):
+        vec.step(a)
+        wide.step(np.concatenate([a, np.zeros((61, 6))]))
+    np.testing.assert_array_equal(wide.q[:B], vec.q)
 
 
 def test_randomised_sizes_are_drawn_per_robot_and_episode_within_their_ranges():

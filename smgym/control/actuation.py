@@ -47,17 +47,17 @@ class RateLimiter:
             raise ValueError(f"acceleration limits must be {n} finite positive numbers (rad/s^2), got "
                              f"{self.acceleration.tolist()}; set [robot] acceleration in the scenario")
         self.dt = float(dt)
-        self.step = self.acceleration * self.dt  # rad/s per period (for B robots: ``scale_acceleration``, (B, n))
         self.robots = robots
         shape = (n,) if robots is None else (int(robots), n)
+        self.step = np.broadcast_to(self.acceleration * self.dt, shape).copy()  # rad/s per period, per robot (B, n)
         self.last = np.zeros(shape)
         self.actual = np.zeros(shape)
         self._lo, self._hi = np.empty(shape), np.empty(shape)
         self._inv_step = 1.0 / (self.acceleration * self.dt)
-        self._neg_vmax = -self.vmax
         self._half_over_a = 0.5 / self.acceleration
         self._share, self._coef_share = 1.0, self._half_over_a
         self.limited = 0 if robots is None else np.zeros(int(robots), dtype=np.int64)
+        self._all, self._one = np.ones(shape[0] if robots is not None else 1, dtype=np.bool_), np.ones(1, np.bool_)
         self.scale = 1.0  # how far the last filter sample let its command through (the supervisor's ``toward``)
 
     def reset(self, qdot: np.ndarray | None = None, mask: np.ndarray | None = None) -> None:
@@ -78,7 +78,7 @@ class RateLimiter:
         ``step`` becomes (B, n). The filters' methods (``table``, ``stopping_distance``) keep the nominal limits."""
         if self.robots is None:
             raise ValueError("scale_acceleration needs a limiter of B robots (robots=B)")
-        self.step = np.asarray(scale, dtype=float)[:, None] * (self.acceleration * self.dt)
+        self.step[:] = np.asarray(scale, dtype=float)[:, None] * (self.acceleration * self.dt)
 
     def measured(self, qdot: np.ndarray) -> None:
         """Note the measured velocity ``qdot`` (n,) rad/s as ``actual`` (kept by reference: a backend reads fresh
@@ -90,10 +90,10 @@ class RateLimiter:
         """The velocities (n,) rad/s reachable this period, lo <= q_dot <= hi: max(-v_max, last - a_max dt) and
         min(v_max, last + a_max dt) (the limiter's own arrays, valid until its next call)."""
         lo, hi = self._lo, self._hi
-        np.subtract(self.last, self.step, out=lo)
-        np.maximum(lo, self._neg_vmax, out=lo)
-        np.add(self.last, self.step, out=hi)
-        np.minimum(hi, self.vmax, out=hi)
+        if self.robots is None:
+            kernels.box(self.last[None], self.step[None], self.vmax, lo[None], hi[None])
+        else:
+            kernels.box(self.last, self.step, self.vmax, lo, hi)
         return lo, hi
 
     def reachable(self, qdot: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
@@ -106,16 +106,15 @@ class RateLimiter:
     def apply(self, qdot: np.ndarray, out: np.ndarray | None = None, running: np.ndarray | None = None) -> np.ndarray:
         """Limit the command ``qdot`` (n,) rad/s (or (B, n) for B robots), commit it as this period's velocity and
         return it. For B robots, those not ``running`` (B,) bool keep their last velocity (and get it back)."""
-        v = self.reachable(qdot, out=out)
+        qdot = np.asarray(qdot, dtype=float)
+        v = np.empty_like(qdot) if out is None else out
         if self.robots is not None:
-            cut = (v != qdot).any(axis=1)
-            if running is not None:
-                cut &= running
-                np.copyto(v, self.last, where=~running[:, None])
-            self.limited += cut
-        elif v.tobytes() != np.asarray(qdot, dtype=float).tobytes():
-            self.limited += 1
-        self.last[:] = v
+            kernels.rate_limit(qdot, self.last, self.step, self.vmax, self._all if running is None else running, v,
+                               self.limited)
+            return v
+        count = np.zeros(1, dtype=np.int64)
+        kernels.rate_limit(qdot[None], self.last[None], self.step[None], self.vmax, self._one, v[None], count)
+        self.limited += int(count[0])
         return v
 
     def commit(self, qdot: np.ndarray) -> None:

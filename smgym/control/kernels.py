@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 
-from ..jit import njit
+from ..jit import njit, prange
 
 INV_STEP, VMAX, COEF, STEP = range(4)
 NLP = 4
@@ -27,6 +27,43 @@ INSIDE = 1.0 - 1e-12  # a scaled change stays this far inside the box, so roundi
 def fmax(a: float, b: float) -> float:
     """max(a, b), NaN if either is (as np.maximum)."""
     return a if (a >= b or a != a) else b
+
+
+@njit(cache=True, inline="always")
+def reach(last: float, step: float, vmax: float) -> tuple[float, float]:
+    """The velocities a joint can reach this period, (max(-v_max, last - a_max dt), min(v_max, last + a_max dt))
+    rad/s, from its last velocity ``last`` and ``step`` = a_max dt (rad/s)."""
+    return max(last - step, -vmax), min(last + step, vmax)
+
+
+@njit(cache=True)
+def box(last, step, vmax, lo, hi) -> None:
+    """``reach`` of every joint of B robots (last, step (B, n)) into lo, hi (B, n) rad/s."""
+    for b in range(last.shape[0]):
+        for j in range(last.shape[1]):
+            lo[b, j], hi[b, j] = reach(last[b, j], step[b, j], vmax[j])
+
+
+@njit(cache=True)
+def rate_limit(qdot, last, step, vmax, run, out, limited) -> None:
+    """The velocity interface of B robots for one period (``RateLimiter.apply``): for the robots ``run`` (B,) bool, out
+    = qdot (B, n) clipped into ``reach``, last = out and limited += 1 where some joint was cut; the others get their
+    last velocity back."""
+    for b in range(qdot.shape[0]):
+        cut = False
+        for j in range(qdot.shape[1]):
+            if not run[b]:
+                out[b, j] = last[b, j]
+                continue
+            lo, hi = reach(last[b, j], step[b, j], vmax[j])
+            v = qdot[b, j]
+            if v < lo:
+                v, cut = lo, True
+            elif v > hi:
+                v, cut = hi, True
+            out[b, j] = v
+            last[b, j] = v
+        limited[b] += cut
 
 
 @njit(cache=True)
@@ -213,30 +250,68 @@ def advance_track(lam, scale, done, time_scale, run, step, end) -> None:
             lam[b], scale[b] = x, time_scale[b]
 
 
+@njit(cache=True, inline="always")
+def _sense_one(b, q, qdot, sigma, grad, run, normal, nxt, joint_noise, velocity_noise, q_out, qdot_out,
+               sigma_out) -> None:
+    n, N = q.shape[1], sigma.shape[1]
+    k = nxt[b]
+    for j in range(n):
+        q_out[b, j], qdot_out[b, j] = q[b, j], qdot[b, j]
+        if run[b]:
+            q_out[b, j] += joint_noise[b] * normal[b, k, j]
+            qdot_out[b, j] += velocity_noise[b] * normal[b, k, n + j]
+    for i in range(N):
+        s = sigma[b, i]
+        if run[b]:
+            for j in range(n):
+                s += grad[b, i, j] * (q_out[b, j] - q[b, j])
+        sigma_out[b, i] = s
+    if run[b]:
+        nxt[b] = k + 1
+
+
 @njit(cache=True)
 def sense(q, qdot, sigma, grad, run, normal, nxt, joint_noise, velocity_noise, q_out, qdot_out, sigma_out) -> None:
     """Encoder noise for the robots ``run`` (B,) bool: q_out = q + delta, delta = joint_noise_b z, qdot_out = qdot +
     velocity_noise_b z', z and z' the robot's next standard normals, normal[b, nxt[b]] (2n,) (then nxt[b] += 1), and the
     constraints at the reading to first order, sigma_out = sigma + grad delta (the error is second order in the noise,
-    |H| |delta|^2 / 2); the other robots' rows are copied. q, qdot (B, n)
-    rad and rad/s; sigma (B, N), grad (B, N, n); the noise sizes (B,)."""
-    B, n = q.shape
-    N = sigma.shape[1]
-    for b in range(B):
-        k = nxt[b]
+    |H| |delta|^2 / 2); the other robots' rows are copied. q, qdot (B, n) rad and rad/s; sigma (B, N), grad (B, N, n);
+    the noise sizes (B,)."""
+    for b in range(q.shape[0]):
+        _sense_one(b, q, qdot, sigma, grad, run, normal, nxt, joint_noise, velocity_noise, q_out, qdot_out, sigma_out)
+
+
+@njit(cache=True, parallel=True)
+def sense_parallel(q, qdot, sigma, grad, run, normal, nxt, joint_noise, velocity_noise, q_out, qdot_out,
+                   sigma_out) -> None:
+    """``sense`` with the robots shared among the cores."""
+    for b in prange(q.shape[0]):
+        _sense_one(b, q, qdot, sigma, grad, run, normal, nxt, joint_noise, velocity_noise, q_out, qdot_out, sigma_out)
+
+
+@njit(cache=True, inline="always")
+def _transmit_one(b, qdot, run, uniform, nxt, dropout, held, queue, sent, delay, dropped, out) -> None:
+    n, size = qdot.shape[1], queue.shape[1]
+    if not run[b]:
         for j in range(n):
-            q_out[b, j], qdot_out[b, j] = q[b, j], qdot[b, j]
-            if run[b]:
-                q_out[b, j] += joint_noise[b] * normal[b, k, j]
-                qdot_out[b, j] += velocity_noise[b] * normal[b, k, n + j]
-        for i in range(N):
-            s = sigma[b, i]
-            if run[b]:
-                for j in range(n):
-                    s += grad[b, i, j] * (q_out[b, j] - q[b, j])
-            sigma_out[b, i] = s
-        if run[b]:
-            nxt[b] = k + 1
+            out[b, j] = held[b, j]
+        return
+    lost = False
+    if dropout[b] > 0.0:
+        lost = uniform[b, nxt[b]] < dropout[b]
+        nxt[b] += 1
+    if lost:
+        dropped[b] += 1
+    else:
+        for j in range(n):
+            held[b, j] = qdot[b, j]
+    w = sent[b] % size
+    r = (sent[b] - delay[b]) % size
+    for j in range(n):
+        queue[b, w, j] = held[b, j]
+    for j in range(n):
+        out[b, j] = queue[b, r, j]
+    sent[b] += 1
 
 
 @njit(cache=True)
@@ -246,26 +321,12 @@ def transmit(qdot, run, uniform, nxt, dropout, held, queue, sent, delay, dropped
     ``dropped`` += 1 and the ``held`` (B, n) last one stays), through a ring ``queue`` (B, D + 1, n) of the last outputs
     that gives the one ``delay`` (B,) periods old (0 before the first arrives); ``sent`` (B,) counts the outputs. A
     robot not running gets its held command and keeps its queue."""
-    B, n = qdot.shape
-    size = queue.shape[1]
-    for b in range(B):
-        if not run[b]:
-            for j in range(n):
-                out[b, j] = held[b, j]
-            continue
-        lost = False
-        if dropout[b] > 0.0:
-            lost = uniform[b, nxt[b]] < dropout[b]
-            nxt[b] += 1
-        if lost:
-            dropped[b] += 1
-        else:
-            for j in range(n):
-                held[b, j] = qdot[b, j]
-        w = sent[b] % size
-        r = (sent[b] - delay[b]) % size
-        for j in range(n):
-            queue[b, w, j] = held[b, j]
-        for j in range(n):
-            out[b, j] = queue[b, r, j]
-        sent[b] += 1
+    for b in range(qdot.shape[0]):
+        _transmit_one(b, qdot, run, uniform, nxt, dropout, held, queue, sent, delay, dropped, out)
+
+
+@njit(cache=True, parallel=True)
+def transmit_parallel(qdot, run, uniform, nxt, dropout, held, queue, sent, delay, dropped, out) -> None:
+    """``transmit`` with the robots shared among the cores."""
+    for b in prange(qdot.shape[0]):
+        _transmit_one(b, qdot, run, uniform, nxt, dropout, held, queue, sent, delay, dropped, out)

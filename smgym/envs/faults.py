@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..control import kernels
+from ..jit import PARALLEL
 
 FAULT_KWARGS = ("action_delay", "joint_noise", "velocity_noise", "command_dropout")
 BLOCK = 256  # periods of noise and dropout draws a robot takes from its generator at a time
@@ -149,8 +150,8 @@ class Faults:
         new arrays (compiled, ``smgym.control.kernels.sense``)."""
         self._refill(running, normals=True)
         qs, qds, ss = np.empty_like(q), np.empty_like(qdot), np.empty_like(sigma)
-        kernels.sense(q, qdot, sigma, grad, running, self._normal, self._next, self.joint_noise, self.velocity_noise,
-                      qs, qds, ss)
+        run = kernels.sense_parallel if self.B >= PARALLEL else kernels.sense
+        run(q, qdot, sigma, grad, running, self._normal, self._next, self.joint_noise, self.velocity_noise, qs, qds, ss)
         return qs, qds, ss
 
     def transmit(self, qdot: np.ndarray, running: np.ndarray) -> np.ndarray:
@@ -159,6 +160,7 @@ class Faults:
         if (self.dropout > 0.0).any():
             self._refill(running, normals=False)
         out = np.empty((self.B, self.n))
-        kernels.transmit(np.asarray(qdot, dtype=float), running, self._uniform, self._next_u, self.dropout,
-                         self._held, self._queue, self._sent, self.delay, self.dropped, out)
+        run = kernels.transmit_parallel if self.B >= PARALLEL else kernels.transmit
+        run(np.asarray(qdot, dtype=float), running, self._uniform, self._next_u, self.dropout, self._held, self._queue,
+            self._sent, self.delay, self.dropped, out)
         return out

@@ -28,7 +28,7 @@ import math
 
 import numpy as np
 
-from ..control.kernels import COEF, STEP, VMAX, fmax, run_on, task_progress, toward
+from ..control.kernels import COEF, STEP, VMAX, fmax, reach, task_progress, toward
 from ..jit import njit, prange
 from ..resolution.kernels import projector
 
@@ -42,8 +42,8 @@ COUNT, REACHING, FIRST, STOP, CORRECTED, FALLBACK, PROJ, PENDING, H, HY, OVER, E
     LAW_FALLBACKS, YIELD_FALLBACKS, HAVE_BB, HAVE_YB, READY, STOPS_SINCE, INTERVENTIONS = range(21)
 NC = 21
 # vs (B, NV, n): joint vectors (rad/s)
-B_SM, B_Y, BB, U, U_Y, D, D_Y = range(7)
-NV = 7
+B_SM, B_Y, BB, U, U_Y, D, D_Y, RUN_Q, RUN_A = range(9)
+NV = 9
 # rs (B, NR, N): rows
 PHI, SDOT, AHEAD, REACH_GUARD, DSDT_PREV, PHI_PREV = range(6)
 NR = 6
@@ -262,6 +262,10 @@ def _prepare(b, sigma, grad, dsdt, J, qdot_cmd, qdot, Bm, pw, fs, cs, vs, rs, ms
         s = toward(qdot, last, b, limp)
     fs[b, LIM_S] = s
     brake = flags[BRAKE] != 0
+    if brake:  # each joint's run-on while braking to rest, from the velocity sent and from the one measured:
+        for j in range(n):  # coef_j v_j |v_j| rad (``smgym.control.kernels.run_on``)
+            vs[b, RUN_Q, j] = limp[COEF, j] * qdot[b, j] * abs(qdot[b, j])
+            vs[b, RUN_A, j] = limp[COEF, j] * actual[b, j] * abs(actual[b, j])
     phi_max = -math.inf
     finite = True
     for i in range(N):  # eq. (39), Sec. 4.6
@@ -271,7 +275,11 @@ def _prepare(b, sigma, grad, dsdt, J, qdot_cmd, qdot, Bm, pw, fs, cs, vs, rs, ms
         rs[b, SDOT, i] = r
         if brake:  # with room to brake at the joints' limits from the velocity sent or measured (it may lag); the
             # guards judge where a stop would end
-            dist = fmax(run_on(grad, b, i, qdot, limp[COEF]), run_on(grad, b, i, actual, limp[COEF]))
+            d1 = d2 = 0.0
+            for j in range(n):
+                d1 += grad[b, i, j] * vs[b, RUN_Q, j]
+                d2 += grad[b, i, j] * vs[b, RUN_A, j]
+            dist = fmax(d1, d2)
             p = sigma[b, i] + fmax(rowp[K_, i] * r, dist)
             rs[b, AHEAD, i] = sigma[b, i] + fmax(dist, 0.0)
         else:
@@ -570,8 +578,7 @@ def _finish(b, sigma, grad, dsdt, J, qdot_cmd, qdot, fs, cs, vs, rs, ms, gb, row
     if flags[LIMITED]:  # as fast as the joints can follow: a stop brakes each joint at its limit
         if stop > 0:
             for j in range(n):
-                lo = max(last[b, j] - limp[STEP, j], -limp[VMAX, j])
-                hi = min(last[b, j] + limp[STEP, j], limp[VMAX, j])
+                lo, hi = reach(last[b, j], limp[STEP, j], limp[VMAX, j])
                 qdot[b, j] = min(max(qdot[b, j], lo), hi)
         for j in range(n):
             last[b, j] = qdot[b, j]
