@@ -165,6 +165,7 @@ class Distance(Constraint):
         self._todo = np.zeros(len(self.pairs), dtype=np.int64)
         self._work = np.empty((7, 3))
         self.robot_motions: list | None = None  # per robot of a batch: its moving obstacles' motions (see evaluate)
+        self._scratch: dict = {}
 
     def _place(self, t: float) -> None:
         """Put the moving obstacles where they are at ``t`` (s), with their velocities."""
@@ -205,7 +206,7 @@ class Distance(Constraint):
         ``robot_motions`` (one list per robot, in the order of ``moving_obstacles``), or the shared motions at each
         robot's time; the pairs python-fcl must answer are asked robot by robot."""
         B = kin.q.shape[0]
-        pose, vel, omega = (np.broadcast_to(a, (B,) + a.shape) for a in (self._pose, self._vel, self._omega))
+        todo, count, work, (pose, vel, omega) = self._batch_scratch(B)
         motions = None
         if self._moving:
             pose, vel, omega = pose.copy(), vel.copy(), omega.copy()
@@ -216,14 +217,22 @@ class Distance(Constraint):
                 for j in self._moving:
                     pose[r, j], vel[r, j], omega[r, j] = own[j].pose(tr), own[j].origin_velocity(tr), \
                         own[j].angular_velocity(tr)
-        todo, count = np.empty((B, len(self.pairs)), dtype=np.int64), np.empty(B, dtype=np.int64)
         run = distance_rows_batch_parallel if B >= PARALLEL else distance_rows_batch
         run(kin.frames, *self._shapes(), pose, self._box_lo, self._box_hi, self._kind, self._oseg, self._orad,
-            self._ohalf, vel, omega, *self._rows_args(), sigma, grad, dsdt, todo, count, np.empty((B, 7, 3)))
+            self._ohalf, vel, omega, *self._rows_args(), sigma, grad, dsdt, todo, count, work)
         for r in np.flatnonzero(count):
             one = KinState(kin.q[r], kin.frames[r], kin.points[r], kin.jacobians[r])
             own = self._motions if motions is None else _spread(self._motions, self._moving, motions[r])
             self._fcl_rows(one, float(t[r]), todo[r, :count[r]], sigma[r], grad[r], dsdt[r], pose[r], own)
+
+    def _batch_scratch(self, B: int) -> tuple:
+        """For B robots, made once: the kernel's scratch (the pairs left to python-fcl (B, k), their counts (B,), the
+        narrow phase's (B, 7, 3)) and the obstacles' poses, velocities and angular velocities as (B, ...) views."""
+        if B not in self._scratch:
+            self._scratch[B] = (np.empty((B, len(self.pairs)), dtype=np.int64), np.empty(B, dtype=np.int64),
+                                np.empty((B, 7, 3)), tuple(np.broadcast_to(a, (B,) + a.shape)
+                                                           for a in (self._pose, self._vel, self._omega)))
+        return self._scratch[B]
 
     @property
     def moving_obstacles(self) -> list[str]:
