@@ -12,8 +12,9 @@ Four tables, the scenario's frame_skip, uniform random actions in [-1, 1] (seede
    taken from a run of random actions (constraints active in part of the robots).
 3. PPO (SB3, MlpPolicy, n_steps 128, torch on one thread) on the vector env through ``SB3VecEnv`` with N = 16 and
    64, against one scalar env (DummyVecEnv): env steps per second of ``learn``, updates included.
-4. On PyBullet, Panda-Reach with the sliding-mode filter, N = 16: the vector env with its arms in one process
-   (``PyBulletBatch``) against Gymnasium's ``AsyncVectorEnv`` of N scalar envs (a process each), alternated.
+4. On PyBullet, Panda-Reach with the sliding-mode filter, N = 16: the vector env with its arms in one PyBullet client
+   (``PyBulletBatch``) in one process, and in one process per core (``gym.make_vec``'s default on PyBullet), against
+   Gymnasium's ``AsyncVectorEnv`` of N scalar envs (a process each), alternated.
 
 Results go to the terminal and to benchmarks/results/vector_speed.md (and .json).
 
@@ -50,18 +51,20 @@ FAULTS = WORLDS["faults"]
 
 
 def vector_periods(env_id: str, N: int, seconds: float, **kwargs) -> float:
-    """Robot control periods per second of the vector env with N robots (``kwargs``: gym.make_vec keywords)."""
+    """Robot control periods per second of the vector env with N robots (``kwargs``: gym.make_vec keywords). In
+    several processes (``workers``) the periods are counted from the steps (frame_skip per robot and step)."""
     env = gym.make_vec(env_id, num_envs=N, vectorization_mode="vector_entry_point", filter="sliding-mode",
                        **kwargs).unwrapped
     rng = np.random.default_rng(0)
-    actions = rng.uniform(-1, 1, (16, N, env.n))  # drawn before: the generator's cost is not the env's
+    n = env.single_action_space.shape[0]
+    actions = rng.uniform(-1, 1, (16, N, n))  # drawn before: the generator's cost is not the env's
     env.reset(seed=0)
     env.step(actions[0])  # warm-up (compiles)
     periods, k, start = 0, 0, time.perf_counter()
     while time.perf_counter() - start < seconds or periods == 0:
         env.step(actions[k % 16])
         k += 1
-        periods += int(env.periods.sum())
+        periods += int(env.periods.sum()) if hasattr(env, "periods") else N * env.frame_skip
     wall = time.perf_counter() - start
     env.close()
     return periods / wall
@@ -184,15 +187,18 @@ def periods_table(args, lines: list[str], results: dict) -> None:
 
 def bullet_table(args, lines: list[str], results: dict) -> None:
     env_id, N = "smgym/Panda-Reach-v0", args.bullet_n
+    cores = os.cpu_count()
     _emit(lines, "", f"## On PyBullet: {env_id}, N = {N}, sliding-mode filter (robot control periods per second)", "",
-          "| rows alternated | arms in one process (`gym.make_vec(..., backend=\"pybullet\")`) | "
-          "`AsyncVectorEnv` of N scalar envs | ratio | goal |", "|---|---|---|---|---|")
+          f"| round | one client, one process (`workers=1`) | a client per core (`gym.make_vec(..., "
+          f"backend=\"pybullet\")`, {cores} workers) | `AsyncVectorEnv` of N scalar envs | per core / Async | goal |",
+          "|---|---|---|---|---|---|")
     for rnd in range(args.rounds):
-        one = vector_periods(env_id, N, args.seconds, backend="pybullet")
+        one = vector_periods(env_id, N, args.seconds, backend="pybullet", workers=1)
+        split = vector_periods(env_id, N, args.seconds, backend="pybullet")
         many = async_periods(env_id, N, args.seconds)
-        goal = f"≥ {GOAL_BULLET}x: {'met' if one / many >= GOAL_BULLET else 'NOT met'}"
-        _emit(lines, f"| {rnd + 1} | {one:,.0f} | {many:,.0f} | {one / many:.1f} | {goal} |")
-        results["bullet"].append({"id": env_id, "N": N, "batch": one, "async": many})
+        goal = f"≥ {GOAL_BULLET}x: {'met' if split / many >= GOAL_BULLET else 'NOT met'}"
+        _emit(lines, f"| {rnd + 1} | {one:,.0f} | {split:,.0f} | {many:,.0f} | {split / many:.1f} | {goal} |")
+        results["bullet"].append({"id": env_id, "N": N, "one_process": one, "per_core": split, "async": many})
 
 
 def filters_table(args, lines: list[str], results: dict) -> None:

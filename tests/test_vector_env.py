@@ -209,27 +209,40 @@ def test_rate_limited_joints_follow_the_scalar_environment(filt):
         assert vec.filter.interventions.sum() >= 200, vec.filter.interventions
 
 
-def test_pybullet_backend_runs_the_arms_in_one_process():
-    """gym.make_vec(..., backend="pybullet"): the same vector env, its arms in one PyBullet client (``PyBulletBatch``);
-    each robot follows its scalar PyBullet env (each in a client of its own) to the solver's round-off."""
+@pytest.mark.parametrize("workers", [1, 2])
+def test_pybullet_backend_runs_the_arms_in_one_client_per_process(workers):
+    """gym.make_vec(..., backend="pybullet"): the arms in one PyBullet client (``PyBulletBatch``), in one process or
+    in one per core (``WorkerVectorEnv``, the default); each robot follows its scalar PyBullet env (each in a client
+    of its own) through episodes that end and restart (SameStep: the final observations too), to the solver's
+    round-off: measured 0.0, each robot its own solver island."""
     from smgym.envs.bullet_batch import PyBulletBatch
+    from smgym.envs.workers import WorkerVectorEnv
 
-    env = gym.make_vec("smgym/Planar6R-Reach-v0", num_envs=2, vectorization_mode="vector_entry_point",
-                       backend="pybullet", filter="sliding-mode", filter_params={"mode": "joint"})
-    one = [gym.make("smgym/Planar6R-Reach-v0", backend="pybullet", filter="sliding-mode") for _ in range(2)]
+    kw = {"filter": "sliding-mode", "t_max": 0.2}
+    env = gym.make_vec("smgym/Planar6R-Reach-v0", num_envs=3, vectorization_mode="vector_entry_point",
+                       backend="pybullet", filter_params={"mode": "joint"}, autoreset_mode="SameStep",
+                       workers=workers, **kw)
+    one = [gym.make("smgym/Planar6R-Reach-v0", backend="pybullet", **kw) for _ in range(3)]
     try:
-        assert isinstance(env.unwrapped, ArmVectorEnv) and isinstance(env.unwrapped.arms.backend, PyBulletBatch)
+        if workers == 1:
+            assert isinstance(env.unwrapped.arms.backend, PyBulletBatch)
+        else:
+            assert isinstance(env.unwrapped, WorkerVectorEnv) and env.unwrapped.workers == 2
         env.reset(seed=0)
         for i, e in enumerate(one):
             e.unwrapped.set_filter("sliding-mode", mode="joint")
             e.reset(seed=i)
-        worst = 0.0
-        for a in _actions(np.random.default_rng(1), 200, 6)[:, :2]:
-            obs, *_ = env.step(a)
+        worst, ends = 0.0, 0
+        for a in _actions(np.random.default_rng(1), 40, 6, hold=5):
+            obs, _, term, trunc, info = env.step(a)
             for i, e in enumerate(one):
-                o, *_ = e.step(a[i])
+                o, _, t, tr, _ = e.step(a[i])
+                assert (t, tr) == (term[i], trunc[i])
+                if t or tr:
+                    worst, ends = max(worst, float(np.abs(o - info["final_obs"][i]).max())), ends + 1
+                    o, _ = e.reset()
                 worst = max(worst, float(np.abs(o - obs[i]).max()))
-        assert obs.shape[0] == 2 and worst == 0.0  # measured 0.0: each robot its own solver island
+        assert worst == 0.0 and ends >= 6, (worst, ends)
     finally:
         env.close()
         for e in one:
