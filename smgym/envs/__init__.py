@@ -30,7 +30,7 @@ def register() -> None:
     for env_id, scenario in ENV_IDS.items():
         if env_id not in gym.registry:
             gym.register(env_id, entry_point="smgym.envs:make_arm_env",
-                         vector_entry_point="smgym.envs.vector_env:make_vector", kwargs={"scenario": scenario})
+                         vector_entry_point="smgym.envs.entry:make_vector", kwargs={"scenario": scenario})
 
 
 #: what ``goal_conditioned=True`` changes besides the observation, unless given: the agent acts at 25 Hz (40 control

@@ -128,14 +128,7 @@ class ArmVectorEnv(gym.vector.VectorEnv):
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | list | None = None, options: dict | None = None):
         B = self.num_envs
-        if seed is None:
-            seeds = [None] * B
-        elif isinstance(seed, (int, np.integer)):
-            seeds = [int(seed) + i for i in range(B)]
-        else:
-            seeds = list(seed)
-            if len(seeds) != B:
-                raise ValueError(f"seed must be an int or {B} seeds, got {len(seeds)}")
+        seeds = robot_seeds(seed, B)
         mask = np.ones(B, dtype=bool)
         if options and "reset_mask" in options:
             mask = np.asarray(options["reset_mask"], dtype=bool)
@@ -193,19 +186,14 @@ class ArmVectorEnv(gym.vector.VectorEnv):
         super().close(**kwargs)
 
 
-def make_vector(scenario: str = "paper-6r", num_envs: int = 1, *, workers: int | None = None,
-                **kwargs: Any) -> gym.vector.VectorEnv:
-    """The vector entry point of every smgym id: ``ArmVectorEnv``, in one process, or split over ``workers`` processes
-    (``smgym.envs.workers.WorkerVectorEnv``). By default the kinematic backend runs in one process (its kernels share
-    the robots among the cores from 64 of them) and PyBullet in one per core (its step holds the interpreter's lock:
-    one process steps one core)."""
-    import os
-
-    kwargs.pop("max_episode_steps", None)  # the scenario's t_max decides (gym.make_vec passes the spec's)
-    if workers is None:
-        workers = min(os.cpu_count() or 1, int(num_envs)) if kwargs.get("backend") == "pybullet" else 1
-    if workers == 1:
-        return ArmVectorEnv(scenario, num_envs, **kwargs)
-    from .workers import WorkerVectorEnv
-
-    return WorkerVectorEnv(scenario, num_envs, workers, **kwargs)
+def robot_seeds(seed: int | list | None, B: int) -> list:
+    """Each robot's reset seed (B,): None (keep the generators), s + i for an int s, or the list given (B entries;
+    ValueError otherwise)."""
+    if seed is None:
+        return [None] * B
+    if isinstance(seed, (int, np.integer)):
+        return [int(seed) + i for i in range(B)]
+    seeds = list(seed)
+    if len(seeds) != B:
+        raise ValueError(f"seed must be an int or {B} seeds, got {len(seeds)}")
+    return seeds

@@ -35,8 +35,7 @@ def _serve(conn, scenario: str, robots: int, start: int, kwargs: dict) -> None:
         try:
             if command == "reset":
                 seed, options = payload
-                out = env.reset(seed=None if seed is None else [None if s is None else s for s in seed],
-                                options=options)
+                out = env.reset(seed=seed, options=options)
             elif command == "step":
                 out = env.step(payload)
             elif command == "close":
@@ -130,15 +129,9 @@ class WorkerVectorEnv(gym.vector.VectorEnv):
         return [self._receive(c) for c in self._conns]  # (every worker answers, then the first error raises)
 
     def reset(self, *, seed: int | list | None = None, options: dict | None = None):
-        N = self.num_envs
-        if seed is None:
-            seeds = [None] * N
-        elif isinstance(seed, (int, np.integer)):
-            seeds = [int(seed) + i for i in range(N)]
-        else:
-            seeds = list(seed)
-            if len(seeds) != N:
-                raise ValueError(f"seed must be an int or {N} seeds, got {len(seeds)}")
+        from .vector_env import robot_seeds
+
+        seeds = robot_seeds(seed, self.num_envs)
         messages = []
         for start, size in zip(self._starts, self._sizes):
             opts = None if options is None else dict(options)
