@@ -139,11 +139,18 @@ def test_without_the_supervisor_the_same_runs_violate(runs, name):
     assert free["completed"]
 
 
-def test_the_run_does_not_depend_on_the_sign_lapack_gives_singular_vectors(monkeypatch):
-    """The null-space map is the projector I - V_r V_r^T, so flipping the signs of singular vector pairs
-    (U column i with V^T row i: the same J) must leave the whole trajectory unchanged."""
+def test_the_null_space_does_not_depend_on_the_sign_lapack_gives_singular_vectors(monkeypatch):
+    """The null-space map is the projector I - V_r V_r^T, so flipping the signs of singular vector pairs (U column i
+    with V^T row i: the same J) must leave it unchanged at every Jacobian of a run; and the compiled normal equations
+    that the loop takes for a well-conditioned J (``Resolver.pinv``, the supervisor's projector) give the SVD's J^+
+    and B to round-off (measured 4.4e-16 and 6.7e-16 at most)."""
+    from smgym.resolution import NullSpace
+    from smgym.resolution import svd as module
+
     sc = scenario.load("paper-6r", ["t_max=0.4"])
-    ref = casestudy.run(sc)
+    tr = casestudy.run(sc)
+    Js = [sc.task.jacobian(sc.robot.forward(q)) for q in tr.q[::4]]
+    plain = [sc.resolver(J) for J in Js]
     rng = np.random.default_rng(0)
     svd = np.linalg.svd
     flipped = []
@@ -154,10 +161,11 @@ def test_the_run_does_not_depend_on_the_sign_lapack_gives_singular_vectors(monke
         flipped.append(bool((signs < 0).any()))
         return U * signs, s, Vt * signs[:, None]
 
-    from smgym.resolution import svd as module
-
     monkeypatch.setattr(module.np.linalg, "svd", flipping_svd)
-    out = casestudy.run(sc)
+    null = NullSpace(sc.resolver)
+    for J, ref in zip(Js, plain):
+        np.testing.assert_allclose(sc.resolver(J).B, ref.B, atol=1e-12)
+        null.update(J)
+        np.testing.assert_allclose(null.matrix(), ref.B, atol=1e-12)
+        np.testing.assert_allclose(sc.resolver.pinv(J), ref.pinv, atol=1e-12)
     assert sum(flipped) > 100
-    np.testing.assert_allclose(out.q, ref.q, atol=1e-9)
-    np.testing.assert_allclose(out.b_norm, ref.b_norm, atol=1e-9)

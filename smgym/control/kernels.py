@@ -170,18 +170,31 @@ def joint_step(q, qdot, vmax, dt, lower, upper, running, q_out, moved, clipped, 
 
 
 @njit(cache=True)
-def period_command(qdot, qdot_cmd, scale, vmax, run, filtered, tol2, slow, applied, prev, periods, speed_clipped,
-                   chatter, corrected) -> None:
+def runnable(running, done, steps, max_steps, run) -> bool:
+    """run (B,) = the robots ``running`` whose task is not ``done`` and whose ``steps`` are below ``max_steps``;
+    returns whether any robot runs."""
+    left = False
+    for b in range(run.shape[0]):
+        run[b] = running[b] and not done[b] and steps[b] < max_steps
+        left = left or run[b]
+    return left
+
+
+@njit(cache=True)
+def period_command(qdot, qdot_cmd, scale, vmax, run, filtered, tol2, slow, applied, prev, periods, steps,
+                   speed_clipped, chatter, corrected) -> None:
     """The loop's bookkeeping of one period's filter output, robot by robot for the robots ``run`` (B,) bool:
     ``applied`` (B, n) = the filter's q_dot (B, n) limited to +-vmax (n,) (``speed_clipped`` += 1 where that cut it;
     the command itself, unlimited, when not ``filtered``), the filter's correction c = applied - q_dot_cmd,
     ``chatter`` += |c - prev|^2 (rad/s)^2, ``corrected`` += 1 where |c|^2 > tol2 or the time scale ``scale`` (B,) <
-    ``slow``, ``prev`` = c, ``periods`` += 1. Robots not running are left as they are."""
+    ``slow``, ``prev`` = c, ``periods`` and ``steps`` += 1 (the period is under way). Robots not running are left as
+    they are."""
     B, n = qdot.shape
     for b in range(B):
         if not run[b]:
             continue
         periods[b] += 1
+        steps[b] += 1
         cut = False
         c2 = 0.0
         jump = 0.0

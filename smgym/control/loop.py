@@ -35,13 +35,21 @@ class Stats:
     ``peak`` (B, N) each row's largest sigma (-inf for a robot that ran no period); and ``filter_ns``, the filter's
     wall time over all periods (one number: the filter runs for all robots at once)."""
 
-    __slots__ = ("cost", "worst", "speed_clipped", "periods", "violated", "corrected", "chatter", "peak", "filter_ns")
+    __slots__ = ("cost", "worst", "speed_clipped", "periods", "violated", "corrected", "chatter", "peak", "filter_ns",
+                 "_floats", "_counts")
 
     def __init__(self, B: int, N: int):
-        self.cost, self.worst, self.chatter = np.zeros(B), np.zeros(B), np.zeros(B)
-        self.speed_clipped, self.periods = np.zeros(B, dtype=np.int64), np.zeros(B, dtype=np.int64)
-        self.violated, self.corrected = np.zeros(B, dtype=np.int64), np.zeros(B, dtype=np.int64)
+        self._floats, self._counts = np.zeros((3, B)), np.zeros((4, B), dtype=np.int64)
+        self.cost, self.worst, self.chatter = self._floats
+        self.speed_clipped, self.periods, self.violated, self.corrected = self._counts
         self.peak = np.full((B, N), -np.inf)
+        self.filter_ns = 0
+
+    def clear(self) -> None:
+        """Back to zero (peak to -inf)."""
+        self._floats.fill(0.0)
+        self._counts.fill(0)
+        self.peak.fill(-np.inf)
         self.filter_ns = 0
 
 
@@ -73,7 +81,7 @@ class Loop:
         self.steps = np.zeros(B, dtype=np.int64)
         self.last_qdot = np.zeros((B, n))
         self._prev_corr = np.zeros((B, n))  # c_(k-1)
-        self._applied = np.zeros((B, n))
+        self._applied, self._run = np.zeros((B, n)), np.zeros(B, dtype=bool)
         self._stats = Stats(B, constraints.size)
         self._all = np.ones(B, dtype=bool)
         self.q = self.qdot = self.kin = self.ev = self.J = None
@@ -116,14 +124,11 @@ class Loop:
         filt, task, backend, limiter, faults = self.filter, self.task, self.backend, self.limiter, self.faults
         noisy = faults is not None and faults.sensing
         st = self._stats
-        st.cost.fill(0.0), st.worst.fill(0.0), st.chatter.fill(0.0), st.peak.fill(-np.inf)
-        st.speed_clipped.fill(0), st.periods.fill(0), st.violated.fill(0), st.corrected.fill(0)
-        st.filter_ns = 0
-        prev, applied = self._prev_corr, self._applied
-        run = (self._all if running is None else running) & ~task.done & (self.steps < max_steps)
+        st.clear()
+        prev, applied, run = self._prev_corr, self._applied, self._run
         perf = time.perf_counter_ns
         command, end = kernels.period_command, kernels.period_end
-        left = bool(run.any())
+        left = kernels.runnable(self._all if running is None else running, task.done, self.steps, max_steps, run)
         for _ in range(periods):
             if not left:
                 break
@@ -133,7 +138,7 @@ class Loop:
             st.filter_ns += perf() - t0
             # the joints' speed limit; the filter's correction, its jump from the last period's, and what it did
             command(qdot, qdot_cmd, scale, vmax, run, qdot is not qdot_cmd, CORRECTED**2, 1.0 - CORRECTED, applied,
-                    prev, st.periods, st.speed_clipped, st.chatter, st.corrected)
+                    prev, st.periods, self.steps, st.speed_clipped, st.chatter, st.corrected)
             qdot = applied
             if faults is not None:
                 qdot = faults.transmit(qdot, run)
@@ -141,7 +146,6 @@ class Loop:
                 qdot = limiter.apply(qdot, running=run)
             backend.apply(qdot, run)
             task.advance(scale, dt, run)
-            self.steps += run
             self.refresh()
             left = end(qdot, self.ev.sigma, run, task.done, self.steps, max_steps, self.last_qdot, st.peak,
                        st.violated, st.cost, st.worst)
