@@ -4,7 +4,7 @@ VENV    := .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
-.PHONY: setup test demo lint bench clean
+.PHONY: setup test demo docs lint bench clean
 
 setup: $(STAMP)
 
@@ -13,11 +13,11 @@ $(STAMP): pyproject.toml Makefile
 	$(BIN)/python -m pip install --upgrade pip
 	# torch first, pinned: the local CPU wheel. Anything else pulls a multi-GB CUDA build.
 	$(BIN)/python -m pip install torch==2.13.0
-	$(BIN)/python -m pip install -e '.[rl,test,cluster]'
+	$(BIN)/python -m pip install -e '.[rl,test,cluster,docs]'
 	touch $(STAMP)
 
 test: setup
-	$(BIN)/ruff check smgym tests benchmarks baselines
+	$(BIN)/ruff check smgym tests benchmarks baselines docs
 	MPLBACKEND=Agg $(BIN)/python -m pytest -q -n 2
 
 demo: setup
@@ -35,8 +35,13 @@ bench: setup
 	MPLBACKEND=Agg $(BIN)/smgym bench benchmarks/specs/paper.toml --out benchmarks/results/bench-paper --resume
 	MPLBACKEND=Agg $(BIN)/smgym bench benchmarks/specs/full.toml --out benchmarks/results/bench-full --resume --readme README.md
 
+# the manual: docs/_build/html/index.html; every warning is an error
+docs: setup
+	rm -rf docs/_build docs/generated
+	MPLBACKEND=Agg $(BIN)/python -m sphinx -W --keep-going -b html docs docs/_build/html
+
 lint: setup
-	$(BIN)/ruff check smgym tests benchmarks baselines
+	$(BIN)/ruff check smgym tests benchmarks baselines docs
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache
+	rm -rf $(VENV) .pytest_cache .ruff_cache docs/_build docs/generated

@@ -26,6 +26,8 @@ from smgym.envs import ENV_IDS
 
 PERIODS = 10_000
 ADVERSARIES = ("random", "push", "greedy")
+#: periods for the unfiltered push and greedy runs: their first violation beyond ten bounds comes by period 2,336
+UNFILTERED_PERIODS = 5_000
 
 
 #: how far beyond its bound a stopped constraint may get: the bound is crossed within one period, and the stopped
@@ -92,6 +94,9 @@ def test_on_pybullet_with_faults_the_filter_stays_within_two_bounds(env_id):
 @pytest.mark.parametrize("source", ADVERSARIES)
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_without_a_filter_the_adversaries_violate(env_id, source):
+    """Unfiltered, each adversary gets beyond ten bounds: push and greedy first do within 15-2,336 periods (measured,
+    all seven environments), random within 325-7,138, so each runs for the periods its peak needs."""
     bound = stress.run(env_id, source, periods=1).chattering_bound
-    r = stress.promise(stress.run(env_id, source, "none", periods=PERIODS), bound)
+    periods = PERIODS if source == "random" else UNFILTERED_PERIODS
+    r = stress.promise(stress.run(env_id, source, "none", periods=periods), bound)
     assert r["max_violation"] > 10 * bound.max() and r["broken"] > 0

@@ -22,26 +22,9 @@ the agent step's control periods of sum_i max(sigma_i, 0), taken after each peri
 constraint was violated at any of them; units those of the sigmas). Termination: track, the path is finished; reach,
 the goal is within success_tolerance. Truncation: the scenario's time limit t_max (s).
 
-``info`` (``INFO_KEYS``; per robot, so (B, ...) arrays here and in the vector env, plain values in the scalar env):
-    cost               the step's cost (above)
-    max_violation      the largest sigma_i over the step's periods, 0 if none was positive
-    tracking_error     ||target - position|| (m) at the end of the step
-    f_ar               the task time-scale of the last period (the paper's f_AR; 0 while stopped)
-    sigma              (N,) the constraint values at the end of the step (names: ``constraint_names``)
-    sigma_max          (N,) each row's largest sigma over the step's periods
-    action_clipped     action components outside [-1, 1] in this step; action_clipped_total since the reset
-    speed_clipped      periods whose filtered velocity was limited to v_max
-    rate_limited       periods in which the velocity interface cut some joint's command (actuation="limited")
-    command_dropped    periods whose filter output was lost (command_dropout)
-    violated_periods   periods that ended with some sigma_i > 0
-    corrected_periods  periods in which the filter's correction exceeded 1e-3 rad/s or it slowed the task
-    chattering         the rms per period of the change of the filter's correction, rad/s
-    interventions      the filter's calls since the reset whose output differed from the command
-    stops              the filter's calls since the reset that dropped the command to keep the constraints
-    t                  s since the reset; progress: the path's share done (track), 0 (reach)
-    filter             the filter's own diagnostics (``Filter.diagnostics``; ``BatchFilter.diagnostics``)
-    is_success         (reach) the goal is within success_tolerance
-    filter_us          (report_timing) the filter's wall time per control period and robot, us
+``info``: one key set for both environments, ``INFO`` (below; per robot, so (B, ...) arrays here and in the vector
+env, plain values in the scalar env). ``INFO_KEYS`` are the keys every step reports; ``OPTIONAL_INFO`` the two that
+depend on the task and on ``report_timing``.
 """
 
 from __future__ import annotations
@@ -61,9 +44,36 @@ from .randomization import Sizes
 
 SIGMA_BOUND = 10.0
 OBSTACLE_SPEED_BOUND = 10.0  # m/s, the observation bound of a moving obstacle's velocity
-INFO_KEYS = ("cost", "max_violation", "tracking_error", "f_ar", "sigma", "sigma_max", "action_clipped",
-             "action_clipped_total", "speed_clipped", "rate_limited", "command_dropped", "violated_periods",
-             "corrected_periods", "chattering", "interventions", "stops", "t", "progress", "filter")
+#: every ``info`` key: (shape per robot, unit, meaning); the docs' table of ``info`` keys is generated from it
+INFO = {
+    "cost": ("()", "sigma units", "the step's cost: the mean over its control periods of sum_i max(sigma_i, 0)"),
+    "max_violation": ("()", "sigma units", "the largest sigma_i over the step's periods, 0 if none was positive"),
+    "tracking_error": ("()", "m", "norm of target - position at the end of the step"),
+    "f_ar": ("()", "1", "the task time-scale of the last period (the paper's f_AR; 0 while stopped)"),
+    "sigma": ("(N,)", "sigma units", "the constraint values at the end of the step (names: ``constraint_names``)"),
+    "sigma_max": ("(N,)", "sigma units", "each row's largest sigma over the step's periods"),
+    "action_clipped": ("()", "count", "action components outside [-1, 1] in this step"),
+    "action_clipped_total": ("()", "count", "action components outside [-1, 1] since the reset"),
+    "speed_clipped": ("()", "periods", "periods whose filtered velocity was limited to v_max"),
+    "rate_limited": ("()", "periods",
+                     "periods in which the velocity interface cut some joint's command (``actuation=\"limited\"``)"),
+    "command_dropped": ("()", "periods", "periods whose filter output was lost (``command_dropout``)"),
+    "violated_periods": ("()", "periods", "periods that ended with some sigma_i > 0"),
+    "corrected_periods": ("()", "periods",
+                          "periods in which the filter's correction exceeded 1e-3 rad/s or it slowed the task"),
+    "chattering": ("()", "rad/s", "the rms per period of the change of the filter's correction"),
+    "interventions": ("()", "count", "the filter's calls since the reset whose output differed from the command"),
+    "stops": ("()", "count", "the filter's calls since the reset that dropped the command to keep the constraints"),
+    "t": ("()", "s", "time since the reset"),
+    "progress": ("()", "1", "track: the share of the path done; reach: 0"),
+    "filter": ("dict", "-", "the filter's own diagnostics (``Filter.diagnostics``; ``BatchFilter.diagnostics``)"),
+    "is_success": ("()", "bool", "reach tasks only: the goal is within ``success_tolerance``"),
+    "filter_us": ("()", "us", "with ``report_timing=True`` only: the filter's wall time per control period and robot"),
+}
+#: the keys that depend on the task (``is_success``) and on ``report_timing`` (``filter_us``)
+OPTIONAL_INFO = ("is_success", "filter_us")
+#: the keys every step reports
+INFO_KEYS = tuple(k for k in INFO if k not in OPTIONAL_INFO)
 
 
 def observe(o: np.ndarray, layout: dict, wrap: np.ndarray, lo: np.ndarray, hi: np.ndarray, q, qdot, position, target,

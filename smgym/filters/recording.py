@@ -20,7 +20,9 @@ class Recording(Filter):
             environment applies it (None: unclipped).
         keep_states: also keep a copy of every ArmState (without ``kin``) and command, in ``states``.
 
-    Attributes (lists, one entry per call since construction or ``clear``):
+    The attributes are lists, one entry per call since construction or ``clear``.
+
+    Attributes:
         sigma: the constraint values the filter saw (N,).
         rate: d sigma / dt over the period, nabla sigma q_dot + d sigma/dt (N,) 1/s, under the joint velocity that
             really moved the arm: the velocity measured at the next period (``ArmState.qdot``; on both backends the

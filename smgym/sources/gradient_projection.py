@@ -27,6 +27,7 @@ class GradientProjection(Source):
             null-space pull of about 1 rad/s per rad of offset.
         "reference": H = 1/2 ||q - q_ref||^2 (eq. 10 with W_s = I), q_ref default the scenario's q0;
             grad H = q - q_ref (rad), so k is a rate (1/s).
+
     For joints without limits (observed wrapped to [-pi, pi]) the offsets q - qbar, q - q_ref are wrapped too.
     H is dimensionless ("joint-limits") or rad^2 ("reference"); b_c is rad/s.
 

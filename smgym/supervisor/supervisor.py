@@ -48,7 +48,6 @@ class SlidingModeSupervisor:
 
     Attributes:
         batch: the ``BatchSupervisor`` of one robot that runs the samples.
-        info: the last sample's ``StepInfo`` (None after a reset); time_scale: its time-scale.
         law_fallbacks: samples since the reset in which the qp law fell back to eq. (35) (rows in B; the yielding
             rows' in ``yield_fallbacks``).
     """
