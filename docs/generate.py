@@ -42,3 +42,109 @@ def write_all(folder: Path = GENERATED) -> list[Path]:
         path.write_text(make())
         paths.append(path)
     return paths
+
+
+#: the key that tells a table's variants apart: constraints by kind, obstacles by shape, robots by model
+_VARIANT = {"constraints[]": "kind", "obstacles[]": "shape", "robot": "model", "reference": "path",
+            "obstacles[].motion": "kind"}
+
+
+def _table_of(where: str) -> str:
+    """"constraints[3]" -> "constraints[]"; one link's [inertials.<link>] table -> "inertials.<link>"."""
+    import re
+
+    where = re.sub(r"\[\d+\]", "[]", where)
+    return "inertials.<link>" if where.startswith("inertials.") else where
+
+
+def _lookup(raw: dict, where: str):
+    """The raw table at ``where`` ("constraints[3]", "obstacles[0].motion") of a scenario file's data, or None."""
+    import re
+
+    node = raw
+    for part in re.findall(r"[^.\[\]]+|\[\d+\]", where):
+        if part == "scenario":
+            continue
+        try:
+            node = node[int(part[1:-1])] if part.startswith("[") else node[part]
+        except (KeyError, IndexError, TypeError):
+            return None
+    return node
+
+
+def scenario_keys() -> dict:
+    """Every key the readers read while loading every shipped scenario: {table: {variant: {key: facts}}}, the
+    variant "" for keys of every variant of the table. Facts as ``smgym.scenario.reader.watching`` reports them;
+    a vector's length or a default that differs between files is "n" or "varies"."""
+    from smgym import scenario
+    from smgym.scenario.files import available
+    from smgym.scenario.reader import watching
+
+    tables: dict = {}
+    for name in available():
+        reads: list = []
+        with watching(lambda where, key, facts, into=reads: into.append((where, key, facts))):
+            sc = scenario.load(name)
+        for where, key, facts in reads:
+            table = _table_of(where)
+            variant = ""
+            if table in _VARIANT and key != _VARIANT[table]:
+                node = _lookup(sc.raw, where)
+                variant = str(node.get(_VARIANT[table], "")) if isinstance(node, dict) else ""
+            entry = tables.setdefault(table, {}).setdefault(variant, {}).setdefault(key, dict(facts))
+            if entry.get("length") != facts.get("length"):
+                entry["length"] = "n"  # the robot's joints or the task's coordinates: differs per file
+            if "default" in entry and entry["default"] != facts.get("default"):
+                entry["default"] = "varies"  # e.g. name and title: the file's own name
+    for variants in tables.values():  # a key every variant reads is a key of the table
+        named = [v for v in variants if v]
+        if len(named) > 1:
+            common = set.intersection(*(set(variants[v]) for v in named))
+            for key in common:
+                variants.setdefault("", {})[key] = variants[named[0]][key]
+                for v in named:
+                    variants[v].pop(key)
+    return tables
+
+
+def _facts(facts: dict) -> tuple[str, str, str]:
+    kind = facts["type"] + (f" ({facts['length']})" if "length" in facts else "")
+    if facts.get("required"):
+        default = "required"
+    elif facts.get("default") == "varies":
+        default = "depends on the file"
+    elif "default" in facts:
+        default = f"`{facts['default']!r}`"
+    else:
+        default = "optional"
+    bounds = [f"> {facts['gt']:g}" if "gt" in facts else "", f">= {facts['ge']:g}" if "ge" in facts else "",
+              f"<= {facts['le']:g}" if "le" in facts else ""]
+    limits = ", ".join(b for b in bounds if b)
+    if "choices" in facts:
+        limits = ", ".join(f"`{c}`" for c in facts["choices"])
+    return kind, default, limits
+
+
+def scenario_reference() -> str:
+    """The scenario file reference: each table, each of its variants, each key with its type, default and range,
+    as the readers read them."""
+    out = []
+    for table, variants in scenario_keys().items():
+        title = "the file's top level" if table == "scenario" else f"`[{table}]`"
+        out.append(f"# {title}\n")
+        for variant in sorted(variants, key=lambda v: (v != "", v)):
+            keys = variants[variant]
+            if not keys:
+                continue
+            if variant:
+                out.append(f"With `{_VARIANT[table]} = \"{variant}\"`:\n")
+            out.append("| key | type | default | range or values |")
+            out.append("|---|---|---|---|")
+            for key, facts in keys.items():
+                kind, default, limits = _facts(facts)
+                out.append(f"| `{key}` | {kind} | {default} | {limits} |")
+            out.append("")
+    return "\n".join(out) + "\n"
+
+
+TABLES["scenario-keys.md"] = scenario_reference

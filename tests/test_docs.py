@@ -57,3 +57,34 @@ def test_the_generated_tables_name_every_id_and_key():
     assert all(f"`{env_id}`" in envs for env_id in smgym.ENV_IDS)
     assert all(f"| `{key}` |" in keys for key in INFO)
     assert len(envs.splitlines()) == len(smgym.ENV_IDS) + 2 and len(keys.splitlines()) == len(INFO) + 2
+
+
+def _keys_of(node, where: str, out: set) -> set:
+    """Every (table, key) of a scenario file's data, tables of arrays as "constraints[]"."""
+    for key, value in node.items():
+        out.add((where, key))
+        if isinstance(value, list) and value and all(isinstance(v, dict) for v in value):
+            for v in value:
+                _keys_of(v, f"{where}.{key}[]" if where != "scenario" else f"{key}[]", out)
+        elif isinstance(value, dict) and key in ("robot", "task", "simulation", "supervisor", "goal", "env",
+                                                 "resolution", "reference", "controller", "plot", "motion"):
+            _keys_of(value, key if where == "scenario" else f"{where}.{key}", out)
+    return out
+
+
+def test_the_scenario_reference_holds_every_key_of_every_shipped_file():
+    """Every key the shipped files give is in the reference, under its table (read by the readers themselves)."""
+    from smgym.scenario.files import available, locate, read
+
+    tables = _generate().scenario_keys()
+    known = {(table, key) for table, variants in tables.items() for keys in variants.values() for key in keys}
+    given: set = set()
+    for name in available():
+        _keys_of(read(locate(name)), "scenario", given)
+    missing = {(t, k) for t, k in given if t in tables and (t, k) not in known}
+    assert not missing, sorted(missing)
+    assert {"constraints[]", "obstacles[]", "supervisor", "simulation", "robot"} <= set(tables)
+    kinds = tables["constraints[]"]
+    assert {"half_space", "joint_range", "distance"} <= set(kinds)
+    assert tables["supervisor"][""]["law"]["choices"] == ("transpose", "pinv", "qp")
+    assert tables["simulation"][""]["Ts"] == {"type": "number", "gt": 0, "required": True}

@@ -10,7 +10,7 @@ import ast
 import math
 import operator
 import re
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from contextlib import contextmanager
 
 import numpy as np
@@ -33,6 +33,23 @@ def _expr(node: ast.AST) -> float:
     if isinstance(node, ast.UnaryOp) and type(node.op) in _OPS:
         return _OPS[type(node.op)](_expr(node.operand))
     raise ValueError
+
+
+#: callbacks told of every key a Reader reads (``watching``): (table, key, facts)
+_WATCHERS: list[Callable[[str, str, dict], None]] = []
+
+
+@contextmanager
+def watching(callback: Callable[[str, str, dict], None]) -> Iterator[None]:
+    """Within the context, every key any Reader reads is reported to ``callback(where, key, facts)``: ``where`` the
+    table ("constraints[2]"), ``facts`` what the read declares: ``type`` (number, numbers, text, texts, any), the
+    ``default`` (absent: required), the bounds ``gt``, ``ge``, ``le``, ``integer``, a vector's ``length`` and a
+    text's ``choices``. The scenario file reference of the manual is made this way, from the readers themselves."""
+    _WATCHERS.append(callback)
+    try:
+        yield
+    finally:
+        _WATCHERS.remove(callback)
 
 
 def dotted(where: str, key: str) -> str:
@@ -78,7 +95,14 @@ class Reader:
     def has(self, key: str) -> bool:
         return key in self.table
 
-    def raw(self, key: str, default=...):
+    def _tell(self, key: str, **facts) -> None:
+        for watcher in _WATCHERS:
+            watcher(self.where, key, {k: v for k, v in facts.items() if v is not None and v is not ...}
+                    | ({"required": True} if facts.get("default", None) is ... else {}))
+
+    def raw(self, key: str, default=..., _typed: bool = False):
+        if _WATCHERS and not _typed:
+            self._tell(key, type="any", default=default)
         self.used.add(key)
         if key not in self.table:
             if default is ...:
@@ -88,7 +112,9 @@ class Reader:
 
     def num(self, key: str, default=..., *, gt: float | None = None, ge: float | None = None,
             le: float | None = None, integer: bool = False) -> float | None:
-        v = self.raw(key, default)
+        if _WATCHERS:
+            self._tell(key, type="integer" if integer else "number", default=default, gt=gt, ge=ge, le=le)
+        v = self.raw(key, default, _typed=True)
         if v is None:
             return None
         x = self.to_num(key, v)
@@ -113,7 +139,9 @@ class Reader:
 
     def vec(self, key: str, length: int | None = None, default=..., *, gt: float | None = None,
             ge: float | None = None) -> np.ndarray | None:
-        v = self.raw(key, default)
+        if _WATCHERS:
+            self._tell(key, type="numbers", default=default, length=length, gt=gt, ge=ge)
+        v = self.raw(key, default, _typed=True)
         if v is None:
             return None
         if not isinstance(v, list):
@@ -135,7 +163,9 @@ class Reader:
             raise self.err(key, f"must be an integer, got {shown}")
 
     def text(self, key: str, default=..., choices: Iterable[str] | None = None) -> str:
-        v = self.raw(key, default)
+        if _WATCHERS:
+            self._tell(key, type="text", default=default, choices=None if choices is None else tuple(choices))
+        v = self.raw(key, default, _typed=True)
         if not isinstance(v, str):
             raise self.err(key, f"expected a string, got {v!r}")
         if choices is not None and v not in choices:
@@ -143,7 +173,9 @@ class Reader:
         return v
 
     def texts(self, key: str, default=...) -> list:
-        v = self.raw(key, default)
+        if _WATCHERS:
+            self._tell(key, type="texts", default=default)
+        v = self.raw(key, default, _typed=True)
         if v is None:
             return None
         if isinstance(v, (str, int)):
