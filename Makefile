@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml Makefile
 	touch $(STAMP)
 
 test: setup
-	$(BIN)/ruff check smgym tests benchmarks baselines docs
+	$(BIN)/ruff check smgym tests benchmarks baselines docs examples
 	MPLBACKEND=Agg $(BIN)/python -m pytest -q -n 2
 
 demo: setup
@@ -37,11 +37,11 @@ bench: setup
 
 # the manual: docs/_build/html/index.html; every warning is an error
 docs: setup
-	rm -rf docs/_build docs/generated
+	rm -rf docs/_build docs/generated docs/examples docs/sg_execution_times.rst
 	MPLBACKEND=Agg $(BIN)/python -m sphinx -W --keep-going -b html docs docs/_build/html
 
 lint: setup
-	$(BIN)/ruff check smgym tests benchmarks baselines docs
+	$(BIN)/ruff check smgym tests benchmarks baselines docs examples
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache docs/_build docs/generated
+	rm -rf $(VENV) .pytest_cache .ruff_cache docs/_build docs/generated docs/examples docs/sg_execution_times.rst
