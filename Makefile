@@ -33,7 +33,7 @@ bench: setup
 	$(BIN)/python benchmarks/adversarial.py
 	$(BIN)/python benchmarks/yielding.py
 	MPLBACKEND=Agg $(BIN)/smgym bench benchmarks/specs/paper.toml --out benchmarks/results/bench-paper --resume
-	MPLBACKEND=Agg $(BIN)/smgym bench benchmarks/specs/full.toml --out benchmarks/results/bench-full --resume --readme README.md
+	MPLBACKEND=Agg $(BIN)/smgym bench benchmarks/specs/full.toml --out benchmarks/results/bench-full --resume --readme docs/benchmarks.md
 
 # the manual: docs/_build/html/index.html; every warning is an error
 docs: setup

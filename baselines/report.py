@@ -1,6 +1,7 @@
 """The baselines' evaluation table and learning curves, from the runs that ``best.toml`` names.
 
-    python baselines/report.py [--best baselines/best.toml] [--seeds 1000-1099] [--reuse] [--readme README.md ...]
+    python baselines/report.py [--best baselines/best.toml] [--seeds 1000-1099] [--reuse]
+        [--readme baselines/README.md ...]
     python baselines/report.py --only NAME [--jobs 2]     (evaluate one entry only; then --reuse for the report)
 
 For every entry of ``best.toml`` (an environment and an algorithm) and every run it names (raw and safe, one per

@@ -350,9 +350,9 @@ def test_the_other_shipped_specs_load_and_build(name):
         assert min(len(c.env.seeds) for c in spec.cells) >= 5
 
 
-def test_every_metric_is_documented_in_the_readme():
+def test_every_metric_is_documented_in_the_manual():
     from smgym.metrics import TIMING_METRICS
 
-    text = (ROOT / "README.md").read_text()
+    text = (ROOT / "docs" / "benchmarks.md").read_text()
     table = text[text.index("**The metrics**"):text.index("**Shipped specs**")]
     assert all(f"`{m}`" in table for m in (*EPISODE_METRICS, *TIMING_METRICS))

@@ -1,36 +1,38 @@
-"""The README's Python example runs as written."""
+"""The README, the front door: short, every Python block runs as written, every local link leads somewhere."""
 
 from __future__ import annotations
 
 import re
 from pathlib import Path
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+BLOCKS = re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
 
 
-def test_readme_python_example_runs():
-    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
-    assert blocks, "the README has no python example"
+def test_the_readme_is_short():
+    assert len(README.read_text().splitlines()) <= 250
+
+
+@pytest.mark.parametrize("index", range(len(BLOCKS)))
+def test_every_python_block_of_the_readme_runs(index, capsys):
     scope: dict = {}
-    exec(compile(blocks[0], "README.md", "exec"), scope)  # noqa: S102
-    assert scope["qdot"].shape == (6,)
-    assert scope["sup"].info is not None
+    exec(compile(BLOCKS[index], f"README.md#{index}", "exec"), scope)  # noqa: S102
+    assert capsys.readouterr().out.strip(), "each quick start prints what it shows"
+    if "SafetyFilter" in BLOCKS[index]:
+        assert scope["info"]["filter"]["applied"].shape == (7,)
+    if "make_vec" in BLOCKS[index]:
+        assert scope["obs"].shape[0] == 64 and scope["info"]["cost"].shape == (64,)
 
 
-def test_readme_gymnasium_example_runs():
-    blocks = [b for b in re.findall(r"```python\n(.*?)```", README.read_text(), re.S) if "gym.make" in b]
-    assert blocks, "the README has no Gymnasium example"
-    scope: dict = {}
-    exec(compile(blocks[0], "README.md", "exec"), scope)  # noqa: S102
-    assert scope["info"]["cost"] >= 0.0
-    assert scope["env"].observation_space.contains(scope["obs"])
+def test_the_readme_has_its_quick_starts():
+    assert len(BLOCKS) >= 2 and any("SafetyFilter" in b for b in BLOCKS) and any("make_vec" in b for b in BLOCKS)
+    assert "smgym bench" in README.read_text()
 
 
-def test_readme_safety_filter_example_runs():
-    blocks = [b for b in re.findall(r"```python\n(.*?)```", README.read_text(), re.S) if "gym.make" in b]
-    scope: dict = {}
-    exec(compile(blocks[0], "README.md", "exec"), scope)  # noqa: S102  (imports gym and smgym)
-    safety = [b for b in blocks if "SafetyFilter" in b]
-    assert safety, "the README has no SafetyFilter example"
-    exec(compile(safety[0], "README.md", "exec"), scope)  # noqa: S102
-    assert scope["info"]["filter"]["applied"].shape == (5,)
+def test_every_local_link_of_the_readme_exists():
+    links = re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", README.read_text())
+    local = [link for link in links if not link.startswith(("http://", "https://"))]
+    assert local and all((ROOT / link).exists() for link in local), [x for x in local if not (ROOT / x).exists()]
