@@ -4,7 +4,7 @@ VENV    := .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
-.PHONY: setup test demo docs lint bench clean
+.PHONY: setup test demo docs results-check lint bench clean
 
 setup: $(STAMP)
 
@@ -39,6 +39,10 @@ bench: setup
 docs: setup
 	rm -rf docs/_build docs/generated docs/examples docs/sg_execution_times.rst
 	MPLBACKEND=Agg $(BIN)/python -m sphinx -W --keep-going -b html docs docs/_build/html
+
+# the committed results made from a revision older than the last change to the code they measure
+results-check: setup
+	$(BIN)/python benchmarks/results_check.py
 
 lint: setup
 	$(BIN)/ruff check smgym tests benchmarks baselines docs examples

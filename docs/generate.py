@@ -148,3 +148,19 @@ def scenario_reference() -> str:
 
 
 TABLES["scenario-keys.md"] = scenario_reference
+
+
+def results_table() -> str:
+    """Every committed results file with what made it (``benchmarks/provenance.toml``) and whether the code it
+    measures changed since (``benchmarks/results_check.py``)."""
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "results_check.py"
+    spec = importlib.util.spec_from_file_location("results_check", path)
+    checker = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(checker)
+    report, _ = checker.check(checker.load())
+    return checker.table(report)
+
+
+TABLES["results.md"] = results_table

@@ -88,3 +88,46 @@ def test_the_scenario_reference_holds_every_key_of_every_shipped_file():
     assert {"half_space", "joint_range", "distance"} <= set(kinds)
     assert tables["supervisor"][""]["law"]["choices"] == ("transpose", "pinv", "qp")
     assert tables["simulation"][""]["Ts"] == {"type": "number", "gt": 0, "required": True}
+
+
+def _checker():
+    spec = importlib.util.spec_from_file_location("results_check", DOCS.parent / "benchmarks" / "results_check.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_every_committed_result_has_its_provenance():
+    checker = _checker()
+    entries = checker.load()
+    report, unlisted = checker.check(entries)
+    assert not unlisted, unlisted
+    assert all((DOCS.parent / f).exists() for e in entries for f in e["files"])
+    assert all((DOCS.parent / p).exists() for e in entries for p in e["measures"]), "a measured path that is gone"
+    assert len(report) == len(entries) and "| fresh |" in checker.table([dict(report[0], stale=[])])
+
+
+def test_a_result_goes_stale_when_the_code_it_measures_changes(tmp_path):
+    import subprocess
+
+    checker = _checker()
+
+    def git(*args):
+        return subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@t", *args], cwd=tmp_path,
+                              capture_output=True, text=True, check=True).stdout.strip()
+
+    git("init", "-q")
+    (tmp_path / "code.py").write_text("x = 1\n")
+    (tmp_path / "other.py").write_text("y = 1\n")
+    git("add", "-A")
+    git("commit", "-qm", "first")
+    made = git("rev-parse", "HEAD")
+    entry = {"title": "t", "files": [], "command": "c", "measures": ["code.py"], "version": "0", "revision": made,
+             "date": "d"}
+    (tmp_path / "other.py").write_text("y = 2\n")
+    git("commit", "-qam", "an unmeasured change")
+    assert checker.check([entry], tmp_path)[0][0]["stale"] == []
+    (tmp_path / "code.py").write_text("x = 2\n")
+    git("commit", "-qam", "a measured change")
+    (stale,) = checker.check([entry], tmp_path)[0][0]["stale"]
+    assert stale[2] == ["code.py"]
