@@ -1,10 +1,14 @@
-"""The manual (docs/): its Python examples run as written, and the tables it generates from the code hold every
-id and every ``info`` key the environments really report."""
+"""The manual (docs/) and the README: every Python block and every shell command runs as written (or says why
+not), the tables the manual generates from the code hold every id, ``info`` key and scenario key the software really
+has, and every committed result says what made it."""
 
 from __future__ import annotations
 
 import importlib.util
+import os
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import gymnasium as gym
@@ -108,8 +112,6 @@ def test_every_committed_result_has_its_provenance():
 
 
 def test_a_result_goes_stale_when_the_code_it_measures_changes(tmp_path):
-    import subprocess
-
     checker = _checker()
 
     def git(*args):
@@ -131,3 +133,29 @@ def test_a_result_goes_stale_when_the_code_it_measures_changes(tmp_path):
     git("commit", "-qam", "a measured change")
     (stale,) = checker.check([entry], tmp_path)[0][0]["stale"]
     assert stale[2] == ["code.py"]
+
+
+SHELL = re.compile(r"(<!-- not run: (.+?) -->\n)?```sh\n(.*?)```", re.S)
+PAGES = [DOCS.parent / "README.md", *sorted(DOCS.glob("*.md"))]
+COMMANDS = [(page.name, line.split("  #")[0].strip()) for page in PAGES
+            for marked, _, block in SHELL.findall(page.read_text()) if not marked
+            for line in block.splitlines() if line.strip() and not line.lstrip().startswith("#")]
+
+
+def test_every_shell_block_runs_or_says_why_not():
+    for page in PAGES:
+        for marked, reason, block in SHELL.findall(page.read_text()):
+            assert not marked or len(reason) > 10, (page.name, block)
+    assert all(cmd.split()[0] in (".venv/bin/smgym", "smgym") for _, cmd in COMMANDS), COMMANDS
+    assert len(COMMANDS) >= 8
+
+
+@pytest.mark.parametrize("page,command", COMMANDS, ids=[f"{p}-{i}" for i, (p, _) in enumerate(COMMANDS)])
+def test_every_unmarked_shell_command_runs(page, command, tmp_path):
+    """In a scratch folder, with the repository's paths made absolute (the outputs land in the scratch folder)."""
+    exe = Path(sys.executable).parent / "smgym"
+    args = [str(DOCS.parent / a) if "/" in a and (DOCS.parent / a).exists() else a for a in command.split()[1:]]
+    done = subprocess.run([str(exe), *args], cwd=tmp_path, capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "MPLBACKEND": "Agg"})
+    assert done.returncode == 0, (page, command, done.stderr[-2000:])
+    assert done.stdout.strip()
