@@ -107,6 +107,22 @@ def scenario_keys() -> dict:
     return tables
 
 
+def scenario_docs() -> dict:
+    """What each key means, as the reader modules of ``smgym.scenario`` declare it (their ``KEYS``): {table: {key:
+    (unit, meaning)}}."""
+    import importlib
+    import pkgutil
+
+    import smgym.scenario as package
+
+    docs: dict = {}
+    for info in pkgutil.iter_modules(package.__path__):
+        module = importlib.import_module(f"smgym.scenario.{info.name}")
+        for table, keys in getattr(module, "KEYS", {}).items():
+            docs.setdefault(table, {}).update(keys)
+    return docs
+
+
 def _facts(facts: dict) -> tuple[str, str, str]:
     kind = facts["type"] + (f" ({facts['length']})" if "length" in facts else "")
     if facts.get("required"):
@@ -126,24 +142,42 @@ def _facts(facts: dict) -> tuple[str, str, str]:
 
 
 def scenario_reference() -> str:
-    """The scenario file reference: each table, each of its variants, each key with its type, default and range,
-    as the readers read them."""
+    """The scenario file reference: each table, each of its variants, each key with its type, default and range as
+    the readers read them, and its unit and meaning as the readers declare them. Keys no shipped file reaches (a
+    variant none uses) follow under "also"."""
+    docs, read = scenario_docs(), scenario_keys()
     out = []
-    for table, variants in scenario_keys().items():
+    for table, variants in read.items():
         title = "the file's top level" if table == "scenario" else f"`[{table}]`"
         out.append(f"# {title}\n")
+        told = docs.get(table, {})
         for variant in sorted(variants, key=lambda v: (v != "", v)):
             keys = variants[variant]
             if not keys:
                 continue
             if variant:
                 out.append(f"With `{_VARIANT[table]} = \"{variant}\"`:\n")
-            out.append("| key | type | default | range or values |")
-            out.append("|---|---|---|---|")
+            out.append("| key | type | default | range or values | unit | meaning |")
+            out.append("|---|---|---|---|---|---|")
             for key, facts in keys.items():
                 kind, default, limits = _facts(facts)
-                out.append(f"| `{key}` | {kind} | {default} | {limits} |")
+                unit, meaning = told.get(key, ("", ""))
+                out.append(f"| `{key}` | {kind} | {default} | {limits} | {unit} | {meaning} |")
             out.append("")
+        seen = {key for keys in variants.values() for key in keys}
+        also = [key for key in told if key not in seen]
+        if also:
+            out.append("Also (no shipped file uses them):\n")
+            out.append("| key | unit | meaning |")
+            out.append("|---|---|---|")
+            out += [f"| `{key}` | {told[key][0]} | {told[key][1]} |" for key in also]
+            out.append("")
+    for table in (t for t in docs if t not in read):
+        out.append(f"# `[{table}]`\n\nNo shipped file uses this table.\n")
+        out.append("| key | unit | meaning |")
+        out.append("|---|---|---|")
+        out += [f"| `{key}` | {unit} | {meaning} |" for key, (unit, meaning) in docs[table].items()]
+        out.append("")
     return "\n".join(out) + "\n"
 
 

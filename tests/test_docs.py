@@ -94,6 +94,16 @@ def test_the_scenario_reference_holds_every_key_of_every_shipped_file():
     assert tables["simulation"][""]["Ts"] == {"type": "number", "gt": 0, "required": True}
 
 
+def test_every_key_the_readers_read_says_its_unit_and_meaning():
+    gen = _generate()
+    docs, tables = gen.scenario_docs(), gen.scenario_keys()
+    undocumented = [(t, k) for t, variants in tables.items() for keys in variants.values() for k in keys
+                    if not all(docs.get(t, {}).get(k, ("", "")))]
+    assert not undocumented, undocumented
+    assert docs["simulation"]["Ts"][0] == "s" and docs["constraints[]"]["d_safe"][0] == "m"
+    assert "| `Ts` | number | required | > 0 | s | the control period |" in gen.scenario_reference()
+
+
 def _checker():
     spec = importlib.util.spec_from_file_location("results_check", DOCS.parent / "benchmarks" / "results_check.py")
     module = importlib.util.module_from_spec(spec)

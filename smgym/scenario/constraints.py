@@ -14,6 +14,35 @@ from ..robots import SerialChain
 from .distance import Geometry, read_distance
 from .reader import Reader, wrapped
 
+#: what each key of [[constraints]] means: (unit, meaning); the manual's reference shows it
+KEYS = {
+    "constraints[]": {
+        "kind": ("-", "what the rows are; distance and self_collision in ``smgym.scenario.distance``"),
+        "names": ("-", "the rows' names (default from the kind and its points or joints)"),
+        "K": ("s", "this constraint's K (one, or one per row); default the supervisor's"),
+        "points": ("-", "the characteristic points each giving one row"),
+        "normal": ("1", "half_space: the outward normal (3,); sigma = normal . p - offset"),
+        "offset": ("m", "half_space: the plane's offset"),
+        "center": ("m", "spheres and circles: the centre"),
+        "radius": ("m", "spheres and circles: the radius"),
+        "axis": ("1", "circles: the plane's normal (3,)"),
+        "motion": ("table", "a moving plane, sphere or circle: ``[constraints.motion]``"),
+        "joints": ("-", "joint_range: the joints, each one row"),
+        "max": ("rad", "joint_range: |q| <= max (eqs. 57, 58)"),
+        "mid": ("rad", "joint_range: the range's middle"),
+        "range": ("rad", "joint_range: the range's width"),
+        "lower": ("rad", "joint_range: the lower limits"),
+        "upper": ("rad", "joint_range: the upper limits"),
+    },
+    "constraints[].motion": {
+        "velocity": ("m/s", "a constant velocity (3,)"),
+        "amplitude": ("m", "an oscillation's amplitude (3,)"),
+        "omega": ("rad/s", "the oscillation's frequency"),
+        "phase": ("rad", "the oscillation's phase"),
+    },
+}
+
+
 KINDS = ("half_space", "inside_sphere", "outside_sphere", "inside_circle", "outside_circle", "joint_range",
          "distance", "self_collision")
 

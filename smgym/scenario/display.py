@@ -9,6 +9,13 @@ from ..robots import SerialChain
 from .errors import ScenarioError
 from .reader import Reader
 
+#: what each key of [plot] means: (unit, meaning); the manual's reference shows it
+KEYS = {"plot": {
+    "joints": ("-", "the joint plot: raw (Fig. 9) or normalized (Fig. 12)"),
+    "frames": ("-", "arm snapshots in the motion figure (Figs. 10a-b)"),
+    "trace_points": ("-", "the points whose paths are drawn (Fig. 13)"),
+}}
+
 
 def read_render(table, file: str) -> dict:
     """[render], checked only to be a table (``smgym.envs.render`` reads its keys)."""

@@ -12,6 +12,17 @@ import numpy as np
 from ..constraints import Distance
 from .reader import Reader, wrapped
 
+#: what each key of a distance or self_collision constraint means: (unit, meaning); the manual's reference shows it
+KEYS = {"constraints[]": {
+    "d_safe": ("m", "the clearance kept: sigma = (d_safe - d) / scale"),
+    "influence": ("m", "the distance beyond which a pair is inactive (> d_safe)"),
+    "scale": ("m", "the distance sigma = 1 stands for"),
+    "links": ("-", "the robot's link shapes (default all)"),
+    "obstacles": ("-", "distance: the obstacles by name (default all that collide)"),
+    "ignore": ("-", "self_collision: link pairs left out, besides neighbours and pairs always in contact"),
+    "samples": ("-", "self_collision: configurations sampled to find pairs that always touch"),
+}}
+
 
 class Geometry:
     """What the distance kinds of one scenario share: the robot's link shapes (``smgym.geometry.links``: a URDF

@@ -7,6 +7,13 @@ from dataclasses import dataclass
 
 from .reader import Reader
 
+#: what each key of [env] means: (unit, meaning); the manual's reference shows it
+KEYS = {"env": {
+    "frame_skip": ("periods", "control periods per agent step"),
+    "q0_noise": ("rad", "uniform noise added to q0 at each reset"),
+    "success_tolerance": ("m", "reach: the goal counts as reached within this distance"),
+}}
+
 
 @dataclass(frozen=True)
 class EnvSpec:

@@ -10,6 +10,17 @@ import numpy as np
 
 from .reader import Reader
 
+#: what each key of [goal] means: (unit, meaning); the manual's reference shows it
+KEYS = {"goal": {
+    "margin": ("sigma units", "a goal's configuration keeps every sigma <= -margin"),
+    "margin_for": ("sigma units", "other margins for rows by name prefix (a table: prefix = margin)"),
+    "max_tries": ("-", "draws before giving up"),
+    "lower": ("rad", "the joint box goals are drawn in: lower bounds (default the joint limits)"),
+    "upper": ("rad", "upper bounds"),
+    "region_lower": ("m", "the task-space box a goal must lie in: lower corner"),
+    "region_upper": ("m", "upper corner"),
+}}
+
 
 @dataclass(frozen=True)
 class GoalSpec:

@@ -10,6 +10,13 @@ from .cache import cached_urdf
 from .files import tomllib
 from .reader import Reader
 
+#: what each key of an inertials file's link table means: (unit, meaning); the manual's reference shows it
+KEYS = {"inertials.<link>": {
+    "mass": ("kg", "the link's mass"),
+    "origin": ("m", "its centre of mass in the link frame (3,)"),
+    "inertia": ("kg m^2", "[xx, yy, zz, xy, xz, yz] about the centre of mass"),
+}}
+
 
 def with_inertials(r: Reader, urdf: Path, file: Path) -> Path:
     """[robot] inertials: a TOML file (relative to the scenario) of link name -> {mass (kg), origin (3,) m, the

@@ -27,6 +27,26 @@ from .simulation import read_simulation
 from .supervisor import read_supervisor
 from .task import read_task
 
+#: what each key of a scenario file's top level means: (unit, meaning); the manual's reference shows it
+KEYS = {"scenario": {
+    "name": ("-", "the scenario's name (default: the file's stem)"),
+    "title": ("-", "a one-line title (default: the name)"),
+    "description": ("-", "a longer description"),
+    "robot": ("table", "the arm: ``[robot]``"),
+    "task": ("table", "the task point and axes: ``[task]``"),
+    "simulation": ("table", "the control period, q0 and the run's length: ``[simulation]``"),
+    "supervisor": ("table", "the sliding-mode supervisor's parameters: ``[supervisor]``"),
+    "constraints": ("array of tables", "the constraints sigma(q, t) <= 0: ``[[constraints]]``"),
+    "obstacles": ("array of tables", "bodies in the workspace: ``[[obstacles]]``"),
+    "goal": ("table", "reach tasks: where goals are drawn, ``[goal]``"),
+    "reference": ("table", "tracking tasks: the reference path, ``[reference]``"),
+    "controller": ("table", "tracking tasks: the kinematic controller of eq. (53), ``[controller]``"),
+    "env": ("table", "how a Gymnasium environment runs it: ``[env]``"),
+    "render": ("table", "the camera of renders and GIFs (``smgym.envs.render.Camera``; m and degrees)"),
+    "resolution": ("table", "how the Jacobians are inverted: ``[resolution]``"),
+    "plot": ("table", "the case-study figures' options: ``[plot]``"),
+}}
+
 
 def load(name_or_path: str | os.PathLike, overrides: Mapping[str, object] | Iterable[str] | None = None) -> Scenario:
     """Load a scenario by name or path; ``overrides`` are dotted keys ("supervisor.u_plus") or KEY=VALUE.

@@ -10,6 +10,37 @@ from .errors import ScenarioError
 from .files import data_path
 from .reader import Reader
 
+#: what each key of [[obstacles]] and their motion means: (unit, meaning); the manual's reference shows it
+KEYS = {
+    "obstacles[]": {
+        "name": ("-", "the obstacle's name, for the distance constraints"),
+        "shape": ("-", "its shape"),
+        "r": ("m", "sphere, cylinder, capsule: the radius"),
+        "length": ("m", "cylinder, capsule: the length"),
+        "size": ("m", "box: the side lengths (3,)"),
+        "file": ("path", "mesh: the mesh file (its convex hull)"),
+        "scale": ("1", "mesh: the scale per axis (3,)"),
+        "position": ("m", "its pose's origin (3,)"),
+        "rpy": ("rad", "its pose's roll, pitch, yaw (URDF order)"),
+        "collide": ("-", "false: a keep-out zone, no body for PyBullet's contacts"),
+        "motion": ("table", "how it moves: ``[obstacles.motion]`` (default static)"),
+    },
+    "obstacles[].motion": {
+        "kind": ("-", "static, linear, circular, waypoints or crossing (``smgym.geometry.motion``)"),
+        "velocity": ("m/s", "linear: the velocity (3,)"),
+        "center": ("m", "circular: the centre (3,)"),
+        "axis": ("1", "circular: the rotation axis (3,)"),
+        "points": ("m", "waypoints: the points visited (k, 3)"),
+        "loop": ("-", "waypoints: back to the first after the last (default true)"),
+        "speed": ("m/s", "circular, waypoints: the speed; crossing: [min, max], drawn per episode"),
+        "low": ("m", "crossing: one corner of the box the path crosses"),
+        "high": ("m", "crossing: the opposite corner"),
+        "along": ("-", "crossing: the axis the path runs along, 0, 1 or 2 for x, y, z (default 1)"),
+        "reverse": ("-", "crossing: start from the face at high instead of low (default false)"),
+    },
+}
+
+
 _SIZES = {"sphere": ("r",), "box": ("size",), "cylinder": ("r", "length"), "capsule": ("r", "length")}
 
 
@@ -50,7 +81,7 @@ def read_obstacles(entries, file: Path) -> list:
             else:
                 m = Reader(spec, f"{r.where}.motion", r.file)
                 mkind = m.text("kind")
-                params = {k: m.raw(k) for k in spec if k != "kind"}
+                params = {k: m.raw(k, None) for k in spec if k != "kind"}  # what the motion takes: make_motion
                 motion = make_motion(mkind, start, **params)
         collide = r.raw("collide", True)  # false: a keep-out zone, no body for PyBullet's contacts
         if not isinstance(collide, bool):

@@ -8,6 +8,24 @@ from ..control import PATHS, KinematicController
 from ..control.paths import Path as RefPath
 from .reader import Reader
 
+#: what each key of [reference] and [controller] means: (unit, meaning); the manual's reference shows it
+KEYS = {
+    "reference": {
+        "path": ("-", "the path's kind (``smgym.control.PATHS``)"),
+        "center": ("m", "the figure's centre"),
+        "radius": ("m", "the figure's or the helix's radius"),
+        "lambda_end": ("rad", "the path parameter at the end"),
+        "axis1": ("m", "tilted_figure_eight: the first half-axis (3,)"),
+        "axis2": ("m", "tilted_figure_eight: the second half-axis (3,)"),
+        "origin": ("m", "modified_helix: the start (3,)"),
+        "descent": ("m", "modified_helix: the drop over the path"),
+    },
+    "controller": {
+        "Kp_max": ("1/s", "the position gain of eq. (53)"),
+        "lambda_dot_max": ("rad/s", "the path parameter's full rate"),
+    },
+}
+
 
 def read_reference(r: Reader) -> RefPath:
     kind = r.text("path", choices=tuple(PATHS))

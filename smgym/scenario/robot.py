@@ -14,6 +14,34 @@ from .files import data_path
 from .inertials import with_inertials
 from .reader import Reader
 
+#: what each key of [robot] and [[robot.points]] means: (unit, meaning); the manual's reference shows it
+KEYS = {
+    "robot": {
+        "model": ("-", "planar (n links of L), puma560 (Corke's DH table) or urdf (a URDF file)"),
+        "n": ("-", "planar: the number of links"),
+        "L": ("m", "planar: each link's length"),
+        "wrist_to_flange": ("m", "puma560: the distance from the wrist centre to the flange"),
+        "tool_length": ("m", "puma560: the tool's length beyond the flange"),
+        "file": ("path", "urdf: the URDF, relative to the scenario file or ``pybullet_data:PATH``"),
+        "base_link": ("-", "urdf: the chain's first link (default the URDF's root)"),
+        "tip_link": ("-", "urdf: the chain's last link (default the URDF's only leaf)"),
+        "link_shapes": ("-", "urdf: the links' collision shapes: their meshes, capsules around them, or axis capsules"),
+        "link_radius": ("m", "the capsules' radius of a parametric model's generated URDF"),
+        "inertials": ("path", "urdf: a TOML file of link masses (kg), centres (m) and inertias (kg m^2)"),
+        "velocity": ("rad/s", "per joint: the speed limits v_max (default the URDF's)"),
+        "effort": ("N m", "per joint: the motors' torque limits on PyBullet (default the URDF's)"),
+        "acceleration": ("rad/s^2", "per joint: the velocity interface's acceleration limits"),
+        "fixed_joints": ("rad or m", "joints held at a value, off the chain (a table: name = value)"),
+        "points": ("array of tables", "extra characteristic points: ``[[robot.points]]``"),
+    },
+    "robot.points[]": {
+        "name": ("-", "the point's name, for the task and the constraints"),
+        "link": ("-", "the link it rides on (0 the base)"),
+        "fraction": ("1", "the point at this fraction of the way from the link's origin to the next"),
+        "offset": ("m", "or the point at this offset (3,) in the link's frame"),
+    },
+}
+
 
 def read_robot(r: Reader, file: Path) -> tuple[SerialChain, Path | None, dict, float | None]:
     """[robot] of the scenario ``file``: the chain, its URDF (None for a parametric model), the fixed joints and the

@@ -9,6 +9,15 @@ import numpy as np
 
 from .reader import Reader
 
+#: what each key of [simulation] means: (unit, meaning); the manual's reference shows it
+KEYS = {"simulation": {
+    "Ts": ("s", "the control period"),
+    "q0": ("rad (m prismatic)", "the initial configuration (n,)"),
+    "ep0": ("m", "the paper's e_p(0) = p_ref(0) - p(q0), checked against q0"),
+    "ep0_tolerance": ("m", "how far p_ref(0) - p(q0) may be from ep0"),
+    "t_max": ("s", "the run's length (an environment's time limit)"),
+}}
+
 
 class Simulation(NamedTuple):
     Ts: float
