@@ -91,11 +91,16 @@ def scenario_keys() -> dict:
             if table in _VARIANT and key != _VARIANT[table]:
                 node = _lookup(sc.raw, where)
                 variant = str(node.get(_VARIANT[table], "")) if isinstance(node, dict) else ""
-            entry = tables.setdefault(table, {}).setdefault(variant, {}).setdefault(key, dict(facts))
-            if entry.get("length") != facts.get("length"):
-                entry["length"] = "n"  # the robot's joints or the task's coordinates: differs per file
-            if "default" in entry and entry["default"] != facts.get("default"):
-                entry["default"] = "varies"  # e.g. name and title: the file's own name
+            entry = tables.setdefault(table, {}).setdefault(variant, {}).setdefault(key, {})
+            if "type" in entry and "type" in facts:  # the key read again, in another file
+                if entry.get("length") != facts.get("length"):
+                    entry["length"] = "n"  # the robot's joints or the task's coordinates: differs per file
+                if "default" in entry and entry["default"] != facts.get("default"):
+                    entry["default"] = "varies"  # e.g. name and title: the file's own name
+            for fact, value in facts.items():
+                entry.setdefault(fact, value)
+            if entry.get("optional"):
+                entry.pop("required", None)
     for variants in tables.values():  # a key every variant reads is a key of the table
         named = [v for v in variants if v]
         if len(named) > 1:
@@ -124,7 +129,7 @@ def scenario_docs() -> dict:
 
 
 def _facts(facts: dict) -> tuple[str, str, str]:
-    kind = facts["type"] + (f" ({facts['length']})" if "length" in facts else "")
+    kind = facts.get("type", "any") + (f" ({facts['length']})" if "length" in facts else "")
     if facts.get("required"):
         default = "required"
     elif facts.get("default") == "varies":

@@ -44,7 +44,8 @@ def watching(callback: Callable[[str, str, dict], None]) -> Iterator[None]:
     """Within the context, every key any Reader reads is reported to ``callback(where, key, facts)``: ``where`` the
     table ("constraints[2]"), ``facts`` what the read declares: ``type`` (number, numbers, text, texts, any), the
     ``default`` (absent: required), the bounds ``gt``, ``ge``, ``le``, ``integer``, a vector's ``length`` and a
-    text's ``choices``. The scenario file reference of the manual is made this way, from the readers themselves."""
+    text's ``choices``; ``{"optional": True}`` when a reader asks whether the table gives the key before reading
+    it. The scenario file reference of the manual is made this way, from the readers themselves."""
     _WATCHERS.append(callback)
     try:
         yield
@@ -93,6 +94,9 @@ class Reader:
         return wrapped(f"{self.file}: {self.where}.{key}" if key is not None else f"{self.file}: [{self.where}]")
 
     def has(self, key: str) -> bool:
+        """Whether the table gives ``key``; a key asked about first is optional, whatever its read says."""
+        for watcher in _WATCHERS:
+            watcher(self.where, key, {"optional": True})
         return key in self.table
 
     def _tell(self, key: str, **facts) -> None:
@@ -100,9 +104,12 @@ class Reader:
             watcher(self.where, key, {k: v for k, v in facts.items() if v is not None and v is not ...}
                     | ({"required": True} if facts.get("default", None) is ... else {}))
 
-    def raw(self, key: str, default=..., _typed: bool = False):
-        if _WATCHERS and not _typed:
+    def raw(self, key: str, default=...):
+        if _WATCHERS:
             self._tell(key, type="any", default=default)
+        return self._get(key, default)
+
+    def _get(self, key: str, default):
         self.used.add(key)
         if key not in self.table:
             if default is ...:
@@ -114,7 +121,7 @@ class Reader:
             le: float | None = None, integer: bool = False) -> float | None:
         if _WATCHERS:
             self._tell(key, type="integer" if integer else "number", default=default, gt=gt, ge=ge, le=le)
-        v = self.raw(key, default, _typed=True)
+        v = self._get(key, default)
         if v is None:
             return None
         x = self.to_num(key, v)
@@ -141,7 +148,7 @@ class Reader:
             ge: float | None = None) -> np.ndarray | None:
         if _WATCHERS:
             self._tell(key, type="numbers", default=default, length=length, gt=gt, ge=ge)
-        v = self.raw(key, default, _typed=True)
+        v = self._get(key, default)
         if v is None:
             return None
         if not isinstance(v, list):
@@ -165,7 +172,7 @@ class Reader:
     def text(self, key: str, default=..., choices: Iterable[str] | None = None) -> str:
         if _WATCHERS:
             self._tell(key, type="text", default=default, choices=None if choices is None else tuple(choices))
-        v = self.raw(key, default, _typed=True)
+        v = self._get(key, default)
         if not isinstance(v, str):
             raise self.err(key, f"expected a string, got {v!r}")
         if choices is not None and v not in choices:
@@ -175,7 +182,7 @@ class Reader:
     def texts(self, key: str, default=...) -> list:
         if _WATCHERS:
             self._tell(key, type="texts", default=default)
-        v = self.raw(key, default, _typed=True)
+        v = self._get(key, default)
         if v is None:
             return None
         if isinstance(v, (str, int)):
