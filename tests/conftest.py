@@ -30,6 +30,12 @@ def benchmark_script():
     return lambda name: _script("benchmarks", name)
 
 
+@pytest.fixture
+def docs_generate():
+    """``docs/generate.py`` (the manual's generated tables) as a module."""
+    return _script("docs", "generate")
+
+
 #: A gap of issue 11 (open), measured and kept visible: strict, so a fix shows up as an XPASS (a failure) and the
 #: entry must go. In task mode the correction lives in the task's null space; a ball crossing at up to 0.5 m/s runs
 #: into links 4 and 5 faster than the null space can move them, the arm is stopped (96 % of the periods under push)

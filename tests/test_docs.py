@@ -4,7 +4,6 @@ has, and every committed result says what made it."""
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import re
 import subprocess
@@ -21,13 +20,6 @@ from smgym.envs.arms import INFO, INFO_KEYS, OPTIONAL_INFO
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 BLOCKS = [(page.name, i, block) for page in sorted(DOCS.glob("*.md"))
           for i, block in enumerate(re.findall(r"```python\n(.*?)```", page.read_text(), re.S))]
-
-
-def _generate():
-    spec = importlib.util.spec_from_file_location("docs_generate", DOCS / "generate.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def test_the_pages_have_python_examples():
@@ -55,8 +47,8 @@ def test_the_info_table_is_what_both_environments_report():
     assert set(OPTIONAL_INFO) < set(INFO)
 
 
-def test_the_generated_tables_name_every_id_and_key():
-    gen = _generate()
+def test_the_generated_tables_name_every_id_and_key(docs_generate):
+    gen = docs_generate
     envs, keys = gen.env_table(), gen.info_table()
     assert all(f"`{env_id}`" in envs for env_id in smgym.ENV_IDS)
     assert all(f"| `{key}` |" in keys for key in INFO)
@@ -76,11 +68,11 @@ def _keys_of(node, where: str, out: set) -> set:
     return out
 
 
-def test_the_scenario_reference_holds_every_key_of_every_shipped_file():
+def test_the_scenario_reference_holds_every_key_of_every_shipped_file(docs_generate):
     """Every key the shipped files give is in the reference, under its table (read by the readers themselves)."""
     from smgym.scenario.files import available, locate, read
 
-    tables = _generate().scenario_keys()
+    tables = docs_generate.scenario_keys()
     known = {(table, key) for table, variants in tables.items() for keys in variants.values() for key in keys}
     given: set = set()
     for name in available():
@@ -94,8 +86,8 @@ def test_the_scenario_reference_holds_every_key_of_every_shipped_file():
     assert tables["simulation"][""]["Ts"] == {"type": "number", "gt": 0, "required": True}
 
 
-def test_every_key_the_readers_read_says_its_unit_and_meaning():
-    gen = _generate()
+def test_every_key_the_readers_read_says_its_unit_and_meaning(docs_generate):
+    gen = docs_generate
     docs, tables = gen.scenario_docs(), gen.scenario_keys()
     undocumented = [(t, k) for t, variants in tables.items() for keys in variants.values() for k in keys
                     if not all(docs.get(t, {}).get(k, ("", "")))]
@@ -104,15 +96,8 @@ def test_every_key_the_readers_read_says_its_unit_and_meaning():
     assert "| `Ts` | number | required | > 0 | s | the control period |" in gen.scenario_reference()
 
 
-def _checker():
-    spec = importlib.util.spec_from_file_location("results_check", DOCS.parent / "benchmarks" / "results_check.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_every_committed_result_has_its_provenance():
-    checker = _checker()
+def test_every_committed_result_has_its_provenance(benchmark_script):
+    checker = benchmark_script("results_check")
     entries = checker.load()
     report, unlisted = checker.check(entries)
     assert not unlisted, unlisted
@@ -121,8 +106,8 @@ def test_every_committed_result_has_its_provenance():
     assert len(report) == len(entries) and "| fresh |" in checker.table([dict(report[0], stale=[])])
 
 
-def test_a_result_goes_stale_when_the_code_it_measures_changes(tmp_path):
-    checker = _checker()
+def test_a_result_goes_stale_when_the_code_it_measures_changes(tmp_path, benchmark_script):
+    checker = benchmark_script("results_check")
 
     def git(*args):
         return subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@t", *args], cwd=tmp_path,
