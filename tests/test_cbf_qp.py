@@ -186,3 +186,29 @@ def test_bad_parameters_list_the_valid_choices(sc):
             CBFQPFilter(sc, task_weight=w)
     with pytest.raises(TypeError):
         CBFQPFilter(sc, "equality")  # keyword-only
+
+
+@pytest.mark.parametrize("task", ["equality", "penalty", "none"])
+def test_limited_infeasible_takes_the_least_violation_within_reach(sc, task):
+    """Two rows that no velocity keeps together (sigma = 0 on both: row a is pushed out at 1/s, d sigma_a/dt = 1, and
+    asks q_dot_0 <= -1; row b = -row a asks q_dot_0 >= 0): with limits the filter takes the velocity within reach
+    that violates the rows least, sum of squared slacks (q_dot_0 + 1)^2 + q_dot_0^2, minimised at q_dot_0 = -0.5 (here
+    inside the box around the last velocity -0.5), not the brake of one row, which would run the other one over."""
+    n = sc.robot.n
+    st = hand_state(sc, seed=3)
+    st.grad[0], st.grad[1] = 0.0, 0.0
+    st.grad[0, 0], st.grad[1, 0] = 1.0, -1.0
+    st.sigma[:2] = 0.0
+    st.dsdt[0] = 1.0
+    f = CBFQPFilter(sc, task=task, actuation="limited")
+    last = np.full(n, -0.5)
+    f.limiter.commit(last)
+    st.qdot[:] = last
+    cmd = np.full(n, -0.5)
+    qdot, scale = f(st, cmd)
+    lo, hi = f.limiter.box()
+    assert f.stops == 1 and "least-violation soft-optimal" in f.status, f.status
+    assert 0.0 <= scale <= 1.0 and np.all(qdot >= lo - 1e-12) and np.all(qdot <= hi + 1e-12)
+    assert qdot[0] == pytest.approx(-0.5, abs=1e-6)  # the brake of row a would give lo[0] = -0.5 - a_max dt
+    assert lo[0] < -0.5 - 1e-3
+    np.testing.assert_allclose(qdot[1:], cmd[1:], atol=1e-6)  # the other joints keep the command

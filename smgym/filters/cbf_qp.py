@@ -15,7 +15,10 @@ limits. The task (the task velocity J qdot_cmd the command asks for) enters in o
 A row whose constraint is already violated (sigma > 0) is kept: it then asks d sigma/dt <= -sigma/K < 0, i.e.
 it drives the arm back inside. When the QP is infeasible the filter falls back: "stop" returns qdot = 0 (and
 time-scale 0); "soft-task" (meaningful for the "equality" form) retries with the penalty form and stops only if
-that is infeasible too (for "penalty" and "none" the retry would be the same QP, so it stops at once).
+that is infeasible too (for "penalty" and "none" the retry would be the same QP, so it stops at once). With
+``actuation="limited"`` a stop cannot be had at once either (the joints brake at their limits), so instead of a
+stop the filter takes the velocity within reach that violates the rows least: the rows made soft (daqp's soft
+constraints, slack s_i >= 0 at the cost s_i^2 / 1e-9, the box kept hard), min ||qdot - qdot_cmd||^2 + 1e9 ||s||^2.
 
 Solver. The default is daqp (a dual active-set solver) through one reused ``daqp.Model`` per QP form, updated
 in place every period (``Model.update(f, A, bupper, blower)``; H only in the penalty form). Measured with
@@ -49,6 +52,7 @@ TASKS = ("equality", "penalty", "none")
 SOLVERS = ("daqp", "quadprog")
 FALLBACKS = ("stop", "soft-task")
 ACTIVE_TOL = 1e-9  # a row counts as active when its slack at the solution is below this
+_DAQP_SOFT = 8  # daqp's constraint sense bit: a soft row
 
 _DAQP_STATUS = {1: "optimal", 2: "soft-optimal", -1: "infeasible", -2: "cycling", -3: "unbounded",
                 -4: "iteration-limit", -5: "nonconvex", -6: "overdetermined-initial-set"}
@@ -102,13 +106,15 @@ def rate_bound(scenario) -> np.ndarray:
 
 
 class _Form:
-    """One QP form (its arrays, preallocated once) and its solver state.
+    """One QP form (its arrays, preallocated once) and its solver state. With ``soft_rows`` (daqp only) the
+    constraint rows are soft: the least-violation form, always feasible while the box is not empty.
 
     daqp layout: the first n entries of bupper/blower are the simple bounds +-v_max, then N constraint rows,
     then m equality rows (sense 5). quadprog gets the same data as C^T x >= b with the equality rows first.
     """
 
-    def __init__(self, n: int, N: int, m_eq: int, vmax: np.ndarray, penalty: bool, solver: str):
+    def __init__(self, n: int, N: int, m_eq: int, vmax: np.ndarray, penalty: bool, solver: str,
+                 soft_rows: bool = False):
         self.n, self.N, self.m_eq, self.penalty, self.solver = n, N, m_eq, penalty, solver
         self.H = np.eye(n)
         self.f = np.zeros(n)
@@ -119,6 +125,10 @@ class _Form:
         self.bl[n:n + N] = -np.inf
         self.sense = np.zeros(n + N + m_eq, dtype=np.int32)
         self.sense[n + N:] = 5
+        self.settings = {"primal_tol": 1e-10}
+        if soft_rows:  # daqp's soft rows: each may give by a slack s_i >= 0 at the cost s_i^2 / rho_soft, which
+            self.sense[n:n + N] = _DAQP_SOFT  # outweighs the distance to the command by far
+            self.settings["rho_soft"] = 1e-9
         self.rhs = self.bu[n:n + N]  # view: -sigma/K - d sigma/dt
         self.G = self.A[:N]  # view: the constraint gradients
         self.Aeq = self.A[N:]
@@ -158,7 +168,7 @@ class _Form:
                 import daqp
 
                 model = self.model = daqp.Model()
-                model.settings = {"primal_tol": 1e-10}
+                model.settings = self.settings
                 model.setup(self.H, self.f, self.A, self.bu, self.bl, self.sense)
             elif self.warm:
                 model.update(H=self.H if self.penalty else None, f=self.f, A=self.A, bupper=self.bu, blower=self.bl)
@@ -200,7 +210,8 @@ class CBFQPFilter(Filter):
     Attributes:
         interventions: calls whose output differed from the command.
         infeasible: calls whose QP (first form) was infeasible, i.e. that fell back.
-        stops: calls that returned qdot = 0 because no form was feasible.
+        stops: calls where no form was feasible: they returned qdot = 0 (ideal) or the least-violation velocity
+            within reach (limited).
         chattering_bound: Ts * rate_bound(scenario) (N,). The QP enforces sigma_dot <= -sigma/K at the start of
             each period, which keeps sigma <= 0 in continuous time. In discrete time the velocity is held for
             Ts, so from sigma_k <= 0 the next sample can overshoot by at most Ts * max|sigma_dot|; max|sigma_dot|
@@ -258,6 +269,9 @@ class CBFQPFilter(Filter):
         self._forms = {}
         self._primary = self._form(task)
         self._soft = self._form("penalty") if (fallback == "soft-task" and task == "equality") else None
+        self._least = None
+        if actuation == "limited" and solver == "daqp":
+            self._least = self._forms["least-violation"] = _Form(self.n, N, 0, vmax, False, solver, soft_rows=True)
         self._rhs = np.empty(N)
         self._slack = np.empty(N)
         self.reset()
@@ -327,9 +341,14 @@ class CBFQPFilter(Filter):
             self._last = None
             if lim is None:
                 return np.zeros(self.n), 0.0
-            # limited: no velocity within reach keeps every row, so brake the row furthest from its own as hard as
-            # the joints can (a stop would only slow it to 0 at the same rate)
-            worst = int(np.argmax(grad @ lim.last - rhs))
+            # limited: no velocity within reach keeps every row (a stop would only slow to 0 at the joints'
+            # braking, and may run another row over): the velocity within reach that violates the rows least
+            if self._least is not None:
+                x, least_status = self._load_and_solve(self._least, grad, J, qdot_cmd)
+                self.status = f"{status}; least-violation {least_status}"
+                if x is not None:
+                    return self._commit(x, J, qdot_cmd, 0.0)
+            worst = int(np.argmax(grad @ lim.last - rhs))  # quadprog has no soft rows: brake the worst row
             return self._commit(-1e9 * grad[worst], J, qdot_cmd, 0.0)
         self._last = (form, x)
         scale = 1.0
