@@ -4,7 +4,7 @@ VENV    := .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
-.PHONY: setup test demo docs results-check lint bench clean
+.PHONY: setup test demo docs results-check wheel-check lint bench clean
 
 setup: $(STAMP)
 
@@ -43,6 +43,17 @@ docs: setup
 # the committed results made from a revision older than the last change to the code they measure
 results-check: setup
 	$(BIN)/python benchmarks/results_check.py
+
+# the wheel and the sdist built and checked, the wheel installed in a fresh venv away from the checkout, smoke-tested
+WHEEL_TMP := $(shell mktemp -d -u /tmp/smgym-wheel.XXXXXX)
+wheel-check: setup
+	$(BIN)/python -m build --outdir $(WHEEL_TMP)/dist .
+	$(BIN)/python -m twine check --strict $(WHEEL_TMP)/dist/*
+	$(PY) -m venv $(WHEEL_TMP)/venv
+	$(WHEEL_TMP)/venv/bin/python -m pip install -q $(WHEEL_TMP)/dist/*.whl
+	cp examples/xarm6-reach.toml .ci/wheel_smoke.py $(WHEEL_TMP)/
+	cd $(WHEEL_TMP) && MPLBACKEND=Agg venv/bin/python wheel_smoke.py xarm6-reach.toml
+	rm -rf $(WHEEL_TMP)
 
 lint: setup
 	$(BIN)/ruff check smgym tests benchmarks baselines docs examples

@@ -287,6 +287,32 @@ def test_the_ray_executor_gives_the_process_pools_results(tmp_path):
     assert all(pa[k]["metrics"] == pb[k]["metrics"] for k in pa)
 
 
+def test_a_goal_conditioned_run_plays_in_the_observation_it_trained_on(tmp_path):
+    """A SAC + HER run (trained with goal_conditioned=True: a Dict observation at 25 Hz for 2 s) beside a hand-written
+    source in one env entry: each cell is built with its own observation keywords, so both play; the run acts at the
+    goal-conditioned 25 Hz (0.04 s per agent step), the source at the flat id's 50 Hz (0.02 s)."""
+    run = ROOT / "baselines" / "runs" / "planar6r-reach-sac-her-s0"
+    spec = bench.load(write(tmp_path, f"""
+name = "her"
+seeds = [0]
+episodes = 1
+sources = ["source:pseudo-inverse", "{run}"]
+filters = ["none", "sliding-mode"]
+
+[[env]]
+id = "smgym/Planar6R-Reach-v0"
+backend = "kinematic"
+"""))
+    spec.check()
+    out = bench.run(spec, tmp_path / "out", workers=1, progress=False)
+    assert (out.ran, out.failed) == (4, 0)
+    lines = list(results.read(tmp_path / "out" / "results.jsonl").values())
+    period = {(v["config"]["source"]["label"], v["config"]["filter"]["filter"]):
+              v["metrics"]["duration"] / v["metrics"]["steps"] for v in lines}
+    for f in ("none", "sliding-mode"):
+        assert period[(run.name, f)] == pytest.approx(0.04) and period[("pseudo-inverse", f)] == pytest.approx(0.02)
+
+
 def test_a_failing_episode_is_a_line_not_a_crash():
     cfg = bench.load(SPECS / "quick.toml").episodes()[0]
     bad = {**cfg, "env": {**cfg["env"], "kwargs": {"u_pluss": 1.0}}}

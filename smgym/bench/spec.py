@@ -116,9 +116,12 @@ class Cell:
 
 
 def make_kwargs(config: dict) -> dict:
-    """The ``gym.make`` keywords of an episode or cell config: its backend (when given), keywords and faults."""
-    e = config["env"]
-    return {**({"backend": e["backend"]} if e["backend"] else {}), **e["kwargs"], **config["faults"]["kwargs"]}
+    """The ``gym.make`` keywords of an episode or cell config: a trained run's observation keywords (the
+    observation it trained on: ``goal_conditioned``, ...), then the env's backend (when given), keywords and
+    faults."""
+    e, src = config["env"], config.get("source", {})
+    shape = policies.observation_kwargs(Path(src["path"])) if src.get("source") == "run" else {}
+    return {**shape, **({"backend": e["backend"]} if e["backend"] else {}), **e["kwargs"], **config["faults"]["kwargs"]}
 
 
 def source_spec(source: dict) -> str:
@@ -164,12 +167,16 @@ class Spec:
             groups.setdefault((id(cell.env), cell.faults[0]), []).append(cell)
         for cells in groups.values():
             first = cells[0]
-            env = None
+            envs: dict[str, Any] = {}  # one per set of keywords (a trained run may shape the observation)
             try:
-                env = gym.make(first.env.id, **make_kwargs(first.config()))
                 loaded = set()
                 for cell in cells:
                     cfg = cell.config()
+                    kwargs = make_kwargs(cfg)
+                    key = json.dumps(kwargs, sort_keys=True, default=str)
+                    if key not in envs:
+                        envs[key] = gym.make(first.env.id, **kwargs)
+                    env = envs[key]
                     where = (f"{self.path}: env {cell.env.id!r}, source {cell.source['label']!r}, "
                              f"filter {cell.filter['label']!r}")
                     try:
@@ -187,7 +194,7 @@ class Spec:
                 raise SpecError(f"{self.path}: env {first.env.id!r}, faults {first.faults[0]!r}: "
                                 f"{str(e).splitlines()[0]}") from None
             finally:
-                if env is not None:
+                for env in envs.values():
                     env.close()
 
 
